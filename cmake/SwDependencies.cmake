@@ -1,0 +1,90 @@
+# Finds every dependency once and exposes them through the interface target `sw_deps`.
+# CPU hosts: Debian packages. Air-gapped CUDA hosts: SW_OFFLINE_DEPS (scripts/pack_offline_deps.sh)
+# plus the LibTorch of the PyTorch wheel (CMAKE_PREFIX_PATH from torch.utils.cmake_prefix_path).
+
+if(SW_OFFLINE_DEPS)
+  list(PREPEND CMAKE_PREFIX_PATH "${SW_OFFLINE_DEPS}")
+  set(ENV{PKG_CONFIG_PATH} "${SW_OFFLINE_DEPS}/lib/pkgconfig:$ENV{PKG_CONFIG_PATH}")
+endif()
+
+find_package(Torch REQUIRED)
+find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(JPEG REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+
+# spdlog and fmt: header-only use avoids ABI clashes with the wheel's LibTorch (which bundles its own fmt).
+find_package(fmt QUIET)
+find_package(spdlog QUIET)
+find_package(CLI11 QUIET)
+if(NOT CLI11_FOUND)
+  find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
+endif()
+
+set(SW_HAVE_OPENCV OFF)
+if(SW_USE_OPENCV)
+  find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+  if(OpenCV_FOUND)
+    set(SW_HAVE_OPENCV ON)
+  endif()
+endif()
+
+# CUDA sources are compiled only when the LibTorch found was built with CUDA.
+set(SW_WITH_CUDA OFF)
+if(TORCH_CUDA_LIBRARIES OR CUDA_FOUND OR TARGET torch_cuda OR TARGET c10_cuda)
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    enable_language(CUDA)
+    set(CMAKE_CUDA_STANDARD 17)
+    if(NOT CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 90)
+    endif()
+    set(SW_WITH_CUDA ON)
+  endif()
+endif()
+
+add_library(sw_deps INTERFACE)
+target_link_libraries(sw_deps INTERFACE ${TORCH_LIBRARIES} Threads::Threads ZLIB::ZLIB JPEG::JPEG
+                      yaml-cpp Eigen3::Eigen)
+if(TARGET spdlog::spdlog_header_only)
+  target_link_libraries(sw_deps INTERFACE spdlog::spdlog_header_only)
+elseif(TARGET spdlog::spdlog)
+  target_link_libraries(sw_deps INTERFACE spdlog::spdlog)
+endif()
+if(TARGET fmt::fmt-header-only)
+  target_link_libraries(sw_deps INTERFACE fmt::fmt-header-only)
+elseif(TARGET fmt::fmt)
+  target_link_libraries(sw_deps INTERFACE fmt::fmt)
+endif()
+if(TARGET CLI11::CLI11)
+  target_link_libraries(sw_deps INTERFACE CLI11::CLI11)
+elseif(CLI11_INCLUDE_DIR)
+  target_include_directories(sw_deps INTERFACE "${CLI11_INCLUDE_DIR}")
+endif()
+if(SW_HAVE_OPENCV)
+  target_link_libraries(sw_deps INTERFACE ${OpenCV_LIBS})
+  target_include_directories(sw_deps INTERFACE ${OpenCV_INCLUDE_DIRS})
+endif()
+# the Python-free parts of c10d (ProcessGroupGloo/NCCL, TCPStore) live in libtorch itself
+# TORCH_CXX_FLAGS (the C++ ABI flag) travels with the torch target itself.
+
+if(SW_SANITIZE)
+  string(REPLACE "," ";" _san "${SW_SANITIZE}")
+  foreach(s IN LISTS _san)
+    target_compile_options(sw_deps INTERFACE -fsanitize=${s} -fno-omit-frame-pointer)
+    target_link_options(sw_deps INTERFACE -fsanitize=${s})
+  endforeach()
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}" CACHE STRING "" FORCE)
+endif()
+
+function(sw_apply_warnings target)
+  target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wno-unused-parameter>)
+endfunction()
+
+message(STATUS "SparseWorld: LibTorch ${Torch_VERSION}, CUDA sources ${SW_WITH_CUDA}, OpenCV ${SW_HAVE_OPENCV}")

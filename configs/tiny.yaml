@@ -1,0 +1,32 @@
+# A model that trains on two CPU cores in minutes on the synthetic world (`sparseworld synth`).
+# Same architecture as the paper model, scaled down: ResNet-18, 64-d queries, few queries and points.
+_base_: sparseworld_r50_704x256.yaml
+work_dir: work_dirs/tiny
+model:
+  embed_dims: 64
+  num_query: 96
+  num_fu_query: [16, 16, 16, 16, 8, 8]
+  num_frames: 3
+  num_groups: 2
+  num_points: 2
+  num_layers: 3
+  num_refines: [1, 4, 8]
+  num_heads: 4
+  ffn_dims: 128
+  mixing_out_points: 8
+  backbone:
+    depth: 18
+    fpn_channels: 64
+    with_cp: false
+data:
+  dataroot: data/synth
+  version: v1.0-synth
+  source_size: [198, 352]
+  input_size: [96, 256]
+  num_workers: 2
+train:
+  epochs: 8
+  finetune_epoch: 3
+  batch_size: 1
+  lr: 1.0e-3
+  warmup_iters: 50

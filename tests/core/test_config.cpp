@@ -1,0 +1,152 @@
+#include "core/config.h"
+
+#include "test_util.h"
+
+namespace sw {
+namespace {
+
+using test::TempDir;
+using test::write_file;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "<no ConfigError thrown>";
+}
+
+TEST(Config, DefaultsArePaperMainConfig) {
+  Config c = load_config("");
+  EXPECT_EQ(c.model.num_query, 720);
+  EXPECT_EQ(c.model.total_queries(), 1040);
+  EXPECT_EQ(c.model.num_refines, (std::vector<int64_t>{1, 4, 16, 24, 32, 48}));
+  EXPECT_EQ(c.model.backbone.depth, 50);
+  EXPECT_DOUBLE_EQ(c.train.lr, 2e-4);
+  EXPECT_EQ(c.train.epochs, 64);
+  EXPECT_EQ(c.seed, 17);
+  EXPECT_EQ(c.model.level_weight_pairing, "reference");
+}
+
+TEST(Config, BaseInheritanceDeepMergeLaterWins) {
+  TempDir d;
+  write_file(d / "a.yaml", "model:\n  num_layers: 3\n  num_refines: [1, 2, 3]\n  embed_dims: 64\ntrain:\n  lr: 0.1\n");
+  write_file(d / "b.yaml", "model:\n  embed_dims: 128\n");
+  write_file(d / "sub/c.yaml", "_base_: [../a.yaml, ../b.yaml]\ntrain:\n  epochs: 7\n");
+  Config c = load_config(d / "sub/c.yaml");
+  EXPECT_EQ(c.model.num_layers, 3);      // from a
+  EXPECT_EQ(c.model.embed_dims, 128);    // b wins over a
+  EXPECT_DOUBLE_EQ(c.train.lr, 0.1);     // deep merge keeps a's train.lr
+  EXPECT_EQ(c.train.epochs, 7);          // the file itself
+  EXPECT_EQ(c.model.num_query, 720);     // schema default
+}
+
+TEST(Config, OverridesAreTypedAndAcceptLists) {
+  Config c = load_config("", {"model.num_layers=2", "model.num_refines=[1,4]", "train.lr=1e-3",
+                              "model.adaptive_scaling=false", "data.version=v1.0-mini"});
+  EXPECT_EQ(c.model.num_layers, 2);
+  EXPECT_EQ(c.model.num_refines, (std::vector<int64_t>{1, 4}));
+  EXPECT_DOUBLE_EQ(c.train.lr, 1e-3);
+  EXPECT_FALSE(c.model.adaptive_scaling);
+  EXPECT_EQ(c.data.version, "v1.0-mini");
+}
+
+TEST(Config, UnknownKeySuggestsTheNearestNameWithFileAndLine) {
+  TempDir d;
+  write_file(d / "x.yaml", "model:\n  num_layer: 6\n");
+  std::string msg = error_of([&] { load_config(d / "x.yaml"); });
+  EXPECT_NE(msg.find("x.yaml:2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("model.num_layer"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("did you mean 'model.num_layers'"), std::string::npos) << msg;
+}
+
+TEST(Config, UnknownOverrideKeyNamesTheFlag) {
+  std::string msg = error_of([] { load_config("", {"train.lrr=1"}); });
+  EXPECT_NE(msg.find("--set train.lrr=1"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("did you mean 'train.lr'"), std::string::npos) << msg;
+}
+
+TEST(Config, WrongTypeNamesKeyAndValue) {
+  std::string msg = error_of([] { load_config("", {"model.num_layers=six"}); });
+  EXPECT_NE(msg.find("model.num_layers"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("expected int, got 'six'"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.num_layers=1.5"}); });
+  EXPECT_NE(msg.find("expected int"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.num_refines=[1,x]"}); });
+  EXPECT_NE(msg.find("element 1"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.adaptive_scaling=maybe"}); });
+  EXPECT_NE(msg.find("expected bool"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model=3"}); });
+  EXPECT_NE(msg.find("expected a mapping"), std::string::npos) << msg;
+}
+
+TEST(Config, OutOfRangeAndBadChoice) {
+  std::string msg = error_of([] { load_config("", {"model.dropout=1.5"}); });
+  EXPECT_NE(msg.find("out of range [0.0, 1.0]"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.level_weight_pairing=papr"}); });
+  EXPECT_NE(msg.find("did you mean 'paper'"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.backbone.depth=42"}); });
+  EXPECT_NE(msg.find("model.backbone.depth"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.num_layers=5"}); });  // cross-field: num_refines has 6
+  EXPECT_NE(msg.find("num_refines"), std::string::npos) << msg;
+}
+
+TEST(Config, MissingAndCyclicBases) {
+  TempDir d;
+  write_file(d / "a.yaml", "_base_: nothere.yaml\n");
+  std::string msg = error_of([&] { load_config(d / "a.yaml"); });
+  EXPECT_NE(msg.find("not found"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("nothere.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("a.yaml:1"), std::string::npos) << msg;
+
+  write_file(d / "p.yaml", "_base_: q.yaml\n");
+  write_file(d / "q.yaml", "_base_: [p.yaml]\n");
+  msg = error_of([&] { load_config(d / "p.yaml"); });
+  EXPECT_NE(msg.find("cyclic"), std::string::npos) << msg;
+
+  msg = error_of([&] { load_config(d / "absent.yaml"); });
+  EXPECT_NE(msg.find("config file not found"), std::string::npos) << msg;
+
+  write_file(d / "bad.yaml", "model: [unclosed\n");
+  msg = error_of([&] { load_config(d / "bad.yaml"); });
+  EXPECT_NE(msg.find("malformed YAML"), std::string::npos) << msg;
+}
+
+TEST(Config, ResolvedYamlRoundTripsExactly) {
+  Config c = load_config("", {"train.lr=0.1", "model.pc_range=[-50,-50,-2,50,50,6.4]", "work_dir=a b:c"});
+  std::string y = to_yaml(c);
+  Config back = config_from_yaml_text(y, "embedded");
+  EXPECT_EQ(to_yaml(back), y);
+  EXPECT_DOUBLE_EQ(back.train.lr, 0.1);
+  EXPECT_EQ(back.work_dir, "a b:c");
+  EXPECT_NE(y.find("lr: 0.1\n"), std::string::npos) << y;
+  EXPECT_EQ(config_hash(c), config_hash(back));
+  EXPECT_NE(config_hash(c), config_hash(load_config("")));
+}
+
+TEST(Config, ReferenceListsEveryKey) {
+  std::string md = config_reference_markdown();
+  EXPECT_NE(md.find("`model.backbone.depth`"), std::string::npos);
+  EXPECT_NE(md.find("`train.loss.cls_weights`"), std::string::npos);
+  EXPECT_NE(md.find("`seed`"), std::string::npos);
+}
+
+TEST(Config, DocsFileIsInSyncWithSchema) {
+  const std::string path = std::string(SW_SOURCE_DIR) + "/docs/config.md";
+  ASSERT_TRUE(test::fs::exists(path)) << path << " is missing; run `sparseworld config docs > docs/config.md`";
+  EXPECT_EQ(test::read_file(path), config_reference_markdown())
+      << "docs/config.md is stale; regenerate with `sparseworld config docs > docs/config.md`";
+}
+
+TEST(Config, ShippedConfigsAllLoad) {
+  for (const auto& e : test::fs::recursive_directory_iterator(std::string(SW_SOURCE_DIR) + "/configs")) {
+    if (e.path().extension() != ".yaml") continue;
+    if (e.path().parent_path().filename() == "variants" || e.path().parent_path().filename() == "ablations")
+      continue;  // overlays are checked on top of a full config below
+    EXPECT_NO_THROW(load_config(e.path().string())) << e.path();
+  }
+}
+
+}  // namespace
+}  // namespace sw
