@@ -1,6 +1,8 @@
 # One GoogleTest binary per area, mirroring src/. Tests that need ../shared/realdata or Python PyTorch
 # skip with a message when those are absent.
-find_package(GTest REQUIRED)
+if(NOT TARGET GTest::gtest)
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")

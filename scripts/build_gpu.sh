@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Builds and tests SparseWorld on an air-gapped CUDA host against the PyTorch wheel's LibTorch and the
+# prefix made by scripts/pack_offline_deps.sh (OpenCV off: images decode through libjpeg-turbo).
+# Usage: scripts/build_gpu.sh [--no-test] [--deps DIR] [--build DIR]
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+DEPS="$ROOT/.deps/offline"
+BUILD="$ROOT/build-gpu"
+RUN_TESTS=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-test) RUN_TESTS=0 ;;
+    --deps) DEPS="$2"; shift ;;
+    --build) BUILD="$2"; shift ;;
+    *) echo "build_gpu.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+PY="${SW_PYTHON:-$(command -v python3)}"
+[ -d "$DEPS/lib" ] || { echo "build_gpu.sh: $DEPS missing; run scripts/pack_offline_deps.sh on a Debian machine and carry it" >&2; exit 2; }
+TORCH_PREFIX="$("$PY" -c 'import torch; print(torch.utils.cmake_prefix_path)')"
+echo "build_gpu: torch $("$PY" -c 'import torch; print(torch.__version__, torch.version.cuda)') at $TORCH_PREFIX"
+ARCH="${SW_CUDA_ARCH:-90}"
+t0=$(date +%s)
+cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
+  -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH"
+cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}"
+t1=$(date +%s)
+echo "build_gpu: build took $((t1 - t0)) s"
+if [ "$RUN_TESTS" = 1 ]; then
+  cd "$BUILD"
+  ctest --output-on-failure -j "${SW_TEST_JOBS:-4}"
+  echo "build_gpu: tests took $(( $(date +%s) - t1 )) s"
+fi

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs exactly the Debian/Ubuntu packages SparseWorld needs (idempotent; a no-op when all are present).
+# Usage: scripts/install_deps.sh            (needs root or sudo for apt-get when something is missing)
+set -euo pipefail
+
+PKGS=(
+  build-essential cmake ninja-build ccache pkg-config
+  libtorch-dev            # LibTorch 1.13 (CPU)
+  libeigen3-dev libopencv-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
+  libgtest-dev googletest zlib1g-dev libjpeg62-turbo-dev
+  python3-torch python3-numpy   # interoperability tests (TorchScript from Python, checkpoint converter)
+)
+
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#PKGS[@]} packages present"
+  exit 0
+fi
+echo "install_deps: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+$SUDO apt-get update -qq
+# Ubuntu names libjpeg-turbo's dev package libjpeg-turbo8-dev
+if ! apt-cache show libjpeg62-turbo-dev >/dev/null 2>&1; then
+  missing=("${missing[@]/libjpeg62-turbo-dev/libjpeg-turbo8-dev}")
+fi
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
