@@ -21,10 +21,24 @@ PY="${SW_PYTHON:-$(command -v python3)}"
 TORCH_PREFIX="$("$PY" -c 'import torch; print(torch.utils.cmake_prefix_path)')"
 echo "build_gpu: torch $("$PY" -c 'import torch; print(torch.__version__, torch.version.cuda)') at $TORCH_PREFIX"
 ARCH="${SW_CUDA_ARCH:-90}"
+# nccl.h of the nvidia-nccl wheel (for c10d ProcessGroupNCCL); empty when absent
+NCCL_INC="$("$PY" - <<'PYEOF' 2>/dev/null || true
+import os, glob
+try:
+    import nvidia.nccl as n
+    roots = list(n.__path__)
+except Exception:
+    roots = []
+for r in roots:
+    for h in glob.glob(os.path.join(r, "include", "nccl.h")):
+        print(os.path.dirname(h)); raise SystemExit
+PYEOF
+)"
+echo "build_gpu: nccl.h in '${NCCL_INC:-<not found>}'"
 t0=$(date +%s)
 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
-  -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH"
+  -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
 cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}"
 t1=$(date +%s)
 echo "build_gpu: build took $((t1 - t0)) s"

@@ -1,0 +1,182 @@
+#include "train/checkpoint.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace sw {
+namespace fs = std::filesystem;
+
+void CheckpointWriter::put(const std::string& key, const torch::Tensor& t) { archive_.write(key, t.detach().cpu()); }
+void CheckpointWriter::put(const std::string& key, int64_t v) { archive_.write(key, c10::IValue(v)); }
+void CheckpointWriter::put(const std::string& key, double v) { archive_.write(key, c10::IValue(v)); }
+void CheckpointWriter::put(const std::string& key, const std::string& text) { archive_.write(key, c10::IValue(text)); }
+
+void CheckpointWriter::put_module(const std::string& prefix, const torch::nn::Module& module) {
+  for (const auto& p : module.named_parameters(true)) put(prefix + p.key(), p.value());
+  for (const auto& b : module.named_buffers(true)) put(prefix + b.key(), b.value());
+}
+
+void CheckpointWriter::put_optimizer(const std::string& key, const torch::optim::Optimizer& opt) {
+  torch::serialize::OutputArchive sub;
+  opt.save(sub);
+  archive_.write(key, sub);
+}
+
+namespace {
+void fsync_path(const std::string& path, bool directory) {
+  int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+}  // namespace
+
+void CheckpointWriter::commit(const std::string& path) {
+  fs::path target(path);
+  if (target.has_parent_path()) fs::create_directories(target.parent_path());
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  try {
+    archive_.save_to(tmp);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    SW_THROW(Error, "cannot write checkpoint ", path, ": ", e.what());
+  }
+  fsync_path(tmp, false);
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    SW_THROW(Error, "cannot move checkpoint into place at ", path, ": ", ec.message());
+  }
+  fsync_path(target.has_parent_path() ? target.parent_path().string() : ".", true);
+}
+
+CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
+  if (!fs::exists(path)) SW_THROW(DataError, "checkpoint not found: ", path);
+  try {
+    archive_.load_from(path);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    SW_THROW(DataError, "not a readable checkpoint: ", path, " (", what.substr(0, what.find('\n')), ")");
+  }
+}
+
+c10::IValue CheckpointReader::value(const std::string& key) {
+  c10::IValue v;
+  if (!archive_.try_read(key, v)) SW_THROW(DataError, path_, ": checkpoint has no entry '", key, "'");
+  return v;
+}
+
+bool CheckpointReader::has(const std::string& key) {
+  c10::IValue v;
+  return archive_.try_read(key, v);
+}
+
+torch::Tensor CheckpointReader::tensor(const std::string& key) {
+  c10::IValue v = value(key);
+  if (!v.isTensor()) SW_THROW(DataError, path_, ": entry '", key, "' is not a tensor");
+  return v.toTensor();
+}
+
+int64_t CheckpointReader::integer(const std::string& key) {
+  c10::IValue v = value(key);
+  if (!v.isInt()) SW_THROW(DataError, path_, ": entry '", key, "' is not an integer");
+  return v.toInt();
+}
+
+double CheckpointReader::real(const std::string& key) {
+  c10::IValue v = value(key);
+  if (!v.isDouble()) SW_THROW(DataError, path_, ": entry '", key, "' is not a float");
+  return v.toDouble();
+}
+
+std::string CheckpointReader::text(const std::string& key) {
+  c10::IValue v = value(key);
+  if (!v.isString()) SW_THROW(DataError, path_, ": entry '", key, "' is not a text");
+  return v.toStringRef();
+}
+
+void CheckpointReader::load_module(const std::string& prefix, torch::nn::Module& module, bool strict) {
+  std::vector<std::string> problems;
+  torch::NoGradGuard no_grad;
+  auto load_one = [&](const std::string& name, torch::Tensor& dst) {
+    c10::IValue v;
+    if (!archive_.try_read(prefix + name, v) || !v.isTensor()) {
+      problems.push_back("missing " + name);
+      return;
+    }
+    torch::Tensor src = v.toTensor();
+    if (src.sizes() != dst.sizes()) {
+      std::ostringstream os;
+      os << name << ": checkpoint shape " << src.sizes() << " vs model " << dst.sizes();
+      problems.push_back(os.str());
+      return;
+    }
+    dst.copy_(src);
+  };
+  for (auto& p : module.named_parameters(true)) load_one(p.key(), p.value());
+  for (auto& b : module.named_buffers(true)) load_one(b.key(), b.value());
+  if (strict && !problems.empty()) {
+    std::ostringstream os;
+    for (size_t i = 0; i < problems.size() && i < 20; ++i) os << "\n  " << problems[i];
+    if (problems.size() > 20) os << "\n  ... and " << problems.size() - 20 << " more";
+    SW_THROW(DataError, path_, ": checkpoint does not match the model (", problems.size(), " problems):", os.str());
+  }
+}
+
+void CheckpointReader::load_optimizer(const std::string& key, torch::optim::Optimizer& opt) {
+  torch::serialize::InputArchive sub;
+  if (!archive_.try_read(key, sub)) SW_THROW(DataError, path_, ": checkpoint has no optimiser state '", key, "'");
+  opt.load(sub);
+}
+
+CheckpointManager::CheckpointManager(std::string dir, int64_t keep_last) : dir_(std::move(dir)), keep_last_(keep_last) {}
+
+std::string CheckpointManager::epoch_path(int64_t epoch) const {
+  return (fs::path(dir_) / ("epoch_" + std::to_string(epoch) + ".pt")).string();
+}
+
+std::string CheckpointManager::best_path() const { return (fs::path(dir_) / "best.pt").string(); }
+
+std::vector<int64_t> CheckpointManager::epochs_on_disk() const {
+  std::vector<int64_t> out;
+  std::error_code ec;
+  if (!fs::exists(dir_, ec)) return out;
+  static const std::regex re("epoch_([0-9]+)\\.pt");
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (std::regex_match(name, m, re)) out.push_back(std::stoll(m[1]));
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void CheckpointManager::on_saved(int64_t epoch) {
+  auto epochs = epochs_on_disk();
+  while (static_cast<int64_t>(epochs.size()) > keep_last_) {
+    std::error_code ec;
+    fs::remove(epoch_path(epochs.front()), ec);
+    epochs.erase(epochs.begin());
+  }
+  const std::string marker = (fs::path(dir_) / "latest.txt").string();
+  std::ofstream(marker + ".tmp") << "epoch_" << epoch << ".pt\n";
+  fs::rename(marker + ".tmp", marker);
+}
+
+std::string CheckpointManager::latest() const {
+  auto epochs = epochs_on_disk();
+  return epochs.empty() ? std::string() : epoch_path(epochs.back());
+}
+
+}  // namespace sw
