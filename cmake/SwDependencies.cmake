@@ -13,6 +13,9 @@ find_package(Threads REQUIRED)
 if(SW_OFFLINE_DEPS)
   # Air-gapped host: everything but LibTorch/CUDA comes from the packed prefix (headers + static libs).
   set(_d "${SW_OFFLINE_DEPS}")
+  if(NOT EXISTS "${_d}/include_first/spdlog/spdlog.h")
+    message(FATAL_ERROR "SW_OFFLINE_DEPS=${_d} lacks include_first/spdlog; re-run scripts/pack_offline_deps.sh")
+  endif()
   foreach(lib yaml-cpp jpeg z gtest)
     if(NOT EXISTS "${_d}/lib/lib${lib}.a")
       message(FATAL_ERROR "SW_OFFLINE_DEPS=${_d} lacks lib/lib${lib}.a; re-run scripts/pack_offline_deps.sh")
@@ -33,6 +36,8 @@ if(SW_OFFLINE_DEPS)
   set_target_properties(GTest::gtest PROPERTIES IMPORTED_LOCATION "${_d}/lib/libgtest.a"
                         INTERFACE_INCLUDE_DIRECTORIES "${_d}/include" INTERFACE_LINK_LIBRARIES Threads::Threads)
   add_library(sw_headeronly INTERFACE)
+  # -I (searched before every -isystem): spdlog's fmt wins over the newer fmt inside the wheel's torch/include
+  target_include_directories(sw_headeronly BEFORE INTERFACE "${_d}/include_first")
   target_include_directories(sw_headeronly INTERFACE "${_d}/include")
   # spdlog and fmt as header-only libraries (no ABI coupling with the wheel's bundled fmt)
   target_compile_definitions(sw_headeronly INTERFACE SPDLOG_HEADER_ONLY SPDLOG_FMT_EXTERNAL FMT_HEADER_ONLY)

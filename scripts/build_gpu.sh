@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Builds and tests SparseWorld on an air-gapped CUDA host against the PyTorch wheel's LibTorch and the
 # prefix made by scripts/pack_offline_deps.sh (OpenCV off: images decode through libjpeg-turbo).
-# Usage: scripts/build_gpu.sh [--no-test] [--deps DIR] [--build DIR]
+# Usage: scripts/build_gpu.sh [--no-test] [--keep-going] [--deps DIR] [--build DIR]
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 DEPS="$ROOT/.deps/offline"
 BUILD="$ROOT/build-gpu"
 RUN_TESTS=1
+KEEP_GOING=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-test) RUN_TESTS=0 ;;
+    --keep-going) KEEP_GOING=(-- -k 0) ;;  # build every target that can be built, then test those
     --deps) DEPS="$2"; shift ;;
     --build) BUILD="$2"; shift ;;
     *) echo "build_gpu.sh: unknown argument $1" >&2; exit 2 ;;
@@ -39,7 +41,7 @@ t0=$(date +%s)
 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
   -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
-cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}"
+cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}" "${KEEP_GOING[@]}" || [ ${#KEEP_GOING[@]} -gt 0 ]
 t1=$(date +%s)
 echo "build_gpu: build took $((t1 - t0)) s"
 if [ "$RUN_TESTS" = 1 ]; then

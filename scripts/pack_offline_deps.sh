@@ -15,7 +15,11 @@ mkdir -p "$OUT/include" "$OUT/lib"
 # header-only libraries (Eigen without its unsupported/ modules and docs)
 mkdir -p "$OUT/include/eigen3"
 cp -r /usr/include/eigen3/Eigen "$OUT/include/eigen3/"
-cp -r /usr/include/spdlog /usr/include/fmt /usr/include/CLI "$OUT/include/"
+# spdlog + its fmt go to include_first/: the wheel's LibTorch ships a newer fmt under torch/include, which
+# must not shadow the one spdlog was written for
+mkdir -p "$OUT/include_first"
+cp -r /usr/include/spdlog /usr/include/fmt "$OUT/include_first/"
+cp -r /usr/include/CLI "$OUT/include/"
 # static libraries and their headers
 cp -r /usr/include/yaml-cpp "$OUT/include/"
 cp /usr/include/jpeglib.h /usr/include/jerror.h /usr/include/jmorecfg.h "/usr/include/$MA/jconfig.h" "$OUT/include/"

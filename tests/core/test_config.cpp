@@ -148,5 +148,23 @@ TEST(Config, ShippedConfigsAllLoad) {
   }
 }
 
+TEST(Config, OverlaysStackOnTopOfAFullConfig) {
+  const std::string dir = std::string(SW_SOURCE_DIR) + "/configs/";
+  for (const char* sub : {"variants", "ablations"}) {
+    for (const auto& e : test::fs::directory_iterator(dir + sub)) {
+      if (e.path().extension() != ".yaml") continue;
+      EXPECT_NO_THROW(load_config(std::vector<std::string>{dir + "sparseworld_r50_704x256.yaml", e.path().string()}))
+          << e.path();
+    }
+  }
+  Config paper = load_config(std::vector<std::string>{dir + "sparseworld_r50_704x256.yaml", dir + "variants/paper.yaml"});
+  EXPECT_EQ(paper.model.level_weight_pairing, "paper");
+  EXPECT_EQ(paper.train.loss.chamfer, "squared_l2");
+  EXPECT_EQ(paper.model.num_query, 720);  // untouched keys keep the base value
+  Config abl = load_config(std::vector<std::string>{dir + "tiny.yaml", dir + "ablations/no_adaptive_scaling.yaml"});
+  EXPECT_FALSE(abl.model.adaptive_scaling);
+  EXPECT_EQ(abl.model.backbone.depth, 18);
+}
+
 }  // namespace
 }  // namespace sw

@@ -1,0 +1,3 @@
+# Ablation (paper Table 5): "manually specified" query timestamps (fixed by index).
+train:
+  scheduling: manual

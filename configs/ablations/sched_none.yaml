@@ -1,0 +1,3 @@
+# Ablation (paper Table 5): "no temporal difference" -- every query supervised by every frame.
+train:
+  scheduling: none

@@ -1,0 +1,42 @@
+// Plain CUDA kernels (no LibTorch headers) with host launchers; the ATen glue that checks tensors and picks
+// streams lives in *_cuda_glue.cpp (CUDA builds only). Every kernel has an ATen/CPU reference it is tested
+// against: msmv_sampling.h (sampling), losses/nearest_neighbor.h (matching).
+#pragma once
+#include <cstdint>
+
+typedef struct CUstream_st* cudaStream_t;
+
+namespace sw::ops::cuda {
+
+constexpr int kMaxLevels = 4;
+
+/// Feature pyramid in the kernel layout: level l is (Bk, Nv, H_l, W_l, C) contiguous float32.
+struct LevelPtrs {
+  const float* data[kMaxLevels];
+  int h[kMaxLevels];
+  int w[kMaxLevels];
+  int levels;
+};
+struct LevelGradPtrs {
+  float* data[kMaxLevels];
+};
+
+/// out (Bk, Q, C, P) = sum_l w * BIL_l (model-spec 12, 1-pixel border rule). out need not be zeroed.
+void msmv_sampling_forward(const LevelPtrs& feats, const float* loc, const float* weights, float* out, int bk,
+                           int nv, int q, int p, int c, cudaStream_t stream);
+
+/// Accumulates (atomically) into grad_feats (zeroed by the caller), grad_loc (Bk, Q, P, 3; view channel left
+/// 0) and grad_w (Bk, Q, P, L), both zeroed by the caller.
+void msmv_sampling_backward(const LevelPtrs& feats, const float* loc, const float* weights, const float* grad_out,
+                            const LevelGradPtrs& grad_feats, float* grad_loc, float* grad_w, int bk, int nv, int q,
+                            int p, int c, cudaStream_t stream);
+
+/// Exact 1-NN: for each of n query points (n, 3) the index of the nearest of m reference points (m, 3),
+/// squared distance (dx*dx + dy*dy) + dz*dz in float32 without FMA contraction (bit-identical to the CPU
+/// path); replaced only on a strictly smaller distance (ties -> lowest index; a row with no finite
+/// distance -> index 0, distance +inf, as the CPU path). Reference points are tiled through shared memory; memory
+/// is O(n + m).
+void nearest_neighbor(const float* query, int64_t n, const float* ref, int64_t m, int64_t* index, float* dist2,
+                      cudaStream_t stream);
+
+}  // namespace sw::ops::cuda

@@ -1,0 +1,108 @@
+#include "ops/cuda_ops.h"
+
+#include "core/error.h"
+
+#ifdef SW_WITH_CUDA
+#include <c10/cuda/CUDAStream.h>
+
+#include "ops/cuda_kernels.h"
+#endif
+
+namespace sw::ops {
+
+#ifdef SW_WITH_CUDA
+bool cuda_ops_available() { return true; }
+
+namespace {
+
+cuda::LevelPtrs level_ptrs(const std::vector<torch::Tensor>& feats) {
+  SW_CHECK(!feats.empty() && feats.size() <= static_cast<size_t>(cuda::kMaxLevels), "msmv_sampling_cuda: 1..",
+           cuda::kMaxLevels, " levels, got ", feats.size());
+  cuda::LevelPtrs p{};
+  p.levels = static_cast<int>(feats.size());
+  for (size_t l = 0; l < feats.size(); ++l) {
+    p.data[l] = feats[l].data_ptr<float>();
+    p.h[l] = static_cast<int>(feats[l].size(2));
+    p.w[l] = static_cast<int>(feats[l].size(3));
+  }
+  return p;
+}
+
+class MsmvSamplingFn : public torch::autograd::Function<MsmvSamplingFn> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, torch::Tensor loc, torch::Tensor w,
+                               torch::Tensor f0, torch::Tensor f1, torch::Tensor f2, torch::Tensor f3, int64_t levels) {
+    std::vector<torch::Tensor> feats{f0, f1, f2, f3};
+    feats.resize(static_cast<size_t>(levels));
+    for (auto& f : feats) f = f.contiguous();
+    loc = loc.contiguous();
+    w = w.contiguous();
+    const int bk = static_cast<int>(loc.size(0)), q = static_cast<int>(loc.size(1)), p = static_cast<int>(loc.size(2));
+    const int nv = static_cast<int>(feats[0].size(1)), c = static_cast<int>(feats[0].size(4));
+    auto out = torch::empty({bk, q, c, p}, feats[0].options());
+    cuda::msmv_sampling_forward(level_ptrs(feats), loc.data_ptr<float>(), w.data_ptr<float>(), out.data_ptr<float>(), bk,
+                                nv, q, p, c, c10::cuda::getCurrentCUDAStream().stream());
+    ctx->save_for_backward({loc, w, f0, f1, f2, f3});
+    ctx->saved_data["levels"] = levels;
+    return out;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    auto s = ctx->get_saved_variables();
+    const int64_t levels = ctx->saved_data["levels"].toInt();
+    auto loc = s[0], w = s[1];
+    std::vector<torch::Tensor> feats(s.begin() + 2, s.begin() + 2 + levels);
+    for (auto& f : feats) f = f.contiguous();
+    auto g = grads[0].contiguous();
+    const int bk = static_cast<int>(loc.size(0)), q = static_cast<int>(loc.size(1)), p = static_cast<int>(loc.size(2));
+    const int nv = static_cast<int>(feats[0].size(1)), c = static_cast<int>(feats[0].size(4));
+    auto gloc = torch::zeros_like(loc), gw = torch::zeros_like(w);
+    std::vector<torch::Tensor> gf;
+    cuda::LevelGradPtrs gp{};
+    for (int64_t l = 0; l < levels; ++l) {
+      gf.push_back(torch::zeros_like(feats[static_cast<size_t>(l)]));
+      gp.data[l] = gf.back().data_ptr<float>();
+    }
+    cuda::msmv_sampling_backward(level_ptrs(feats), loc.data_ptr<float>(), w.data_ptr<float>(), g.data_ptr<float>(), gp,
+                                 gloc.data_ptr<float>(), gw.data_ptr<float>(), bk, nv, q, p, c,
+                                 c10::cuda::getCurrentCUDAStream().stream());
+    torch::autograd::tensor_list out{gloc, gw};
+    for (int64_t l = 0; l < 4; ++l) out.push_back(l < levels ? gf[static_cast<size_t>(l)] : torch::Tensor());
+    out.push_back(torch::Tensor());
+    return out;
+  }
+};
+
+}  // namespace
+
+torch::Tensor msmv_sampling_cuda(const std::vector<torch::Tensor>& feats, const torch::Tensor& locations,
+                                 const torch::Tensor& weights) {
+  SW_CHECK(locations.is_cuda() && locations.scalar_type() == torch::kFloat, "msmv_sampling_cuda: float32 CUDA tensors");
+  std::vector<torch::Tensor> f = feats;
+  const int64_t levels = static_cast<int64_t>(f.size());
+  SW_CHECK(levels >= 1 && levels <= 4, "msmv_sampling_cuda: 1..4 levels, got ", levels);
+  while (f.size() < 4) f.push_back(f[0]);  // placeholders, ignored by the kernel
+  return MsmvSamplingFn::apply(locations, weights, f[0], f[1], f[2], f[3], levels);
+}
+
+std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tensor& query, const torch::Tensor& ref) {
+  SW_CHECK(query.is_cuda() && ref.is_cuda(), "nearest_neighbor_cuda: CUDA tensors expected");
+  auto q = query.to(torch::kFloat).contiguous(), r = ref.to(torch::kFloat).contiguous();
+  SW_CHECK(q.size(0) == 0 || r.size(0) > 0, "nearest_neighbor_cuda: empty reference set for ", q.size(0), " queries");
+  auto index = torch::zeros({q.size(0)}, q.options().dtype(torch::kLong));
+  auto dist = torch::empty({q.size(0)}, q.options());
+  cuda::nearest_neighbor(q.data_ptr<float>(), q.size(0), r.data_ptr<float>(), r.size(0), index.data_ptr<int64_t>(),
+                         dist.data_ptr<float>(), c10::cuda::getCurrentCUDAStream().stream());
+  return {index, dist};
+}
+#else
+bool cuda_ops_available() { return false; }
+torch::Tensor msmv_sampling_cuda(const std::vector<torch::Tensor>&, const torch::Tensor&, const torch::Tensor&) {
+  SW_THROW(Error, "msmv_sampling_cuda: this build has no CUDA kernels");
+}
+std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tensor&, const torch::Tensor&) {
+  SW_THROW(Error, "nearest_neighbor_cuda: this build has no CUDA kernels");
+}
+#endif
+
+}  // namespace sw::ops
