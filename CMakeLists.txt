@@ -20,15 +20,15 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(SwDependencies)
 
 # ---- one static library per area (src/<area>), acyclic dependencies ----------------------------
-# core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data <- eval;  all <- train
+# core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data <- eval;  everything <- train
 set(SW_AREA_DEPS_core "")
 set(SW_AREA_DEPS_data "sw_core")
 set(SW_AREA_DEPS_synth "sw_core")
 set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
-set(SW_AREA_DEPS_losses "sw_core")
+set(SW_AREA_DEPS_losses "sw_ops")
 set(SW_AREA_DEPS_eval "sw_data")
-set(SW_AREA_DEPS_train "sw_losses")
+set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth")
 set(SW_AREAS core data synth ops models losses eval train)
 
 foreach(area IN LISTS SW_AREAS)
