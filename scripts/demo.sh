@@ -1,11 +1,36 @@
 #!/usr/bin/env bash
-# The main job on a fresh machine: installs what is missing, builds, and runs SparseWorld end to end on
-# the embedded synthetic default. Stages that exist today are run; see docs/ for each command.
+# The main job on a fresh machine, on the embedded synthetic default:
+#   install what is missing -> build -> generate the synthetic world (nuScenes + Occ3D layout) ->
+#   train configs/tiny.yaml (progress display) -> evaluate on the held-out synthetic scenes -> metrics.json.
+# Environment knobs: SW_DEMO_SCENES (8), SW_DEMO_SAMPLES (40), SW_DEMO_EPOCHS (config), SW_DEMO_DATA (data/synth).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$ROOT"
 "$ROOT/scripts/install_deps.sh"
 "$ROOT/scripts/build.sh"
 BIN="${SW_BUILD_DIR:-$ROOT/build}/sparseworld"
-"$BIN" --help
-"$BIN" config show --config "$ROOT/configs/tiny.yaml" > /dev/null
-echo "demo: resolved tiny config hash $("$BIN" config show --config "$ROOT/configs/tiny.yaml" --hash)"
+DATA="${SW_DEMO_DATA:-data/synth}"
+SCENES="${SW_DEMO_SCENES:-8}"
+SAMPLES="${SW_DEMO_SAMPLES:-40}"
+WORK=work_dirs/tiny
+EXTRA=()
+[ -n "${SW_DEMO_EPOCHS:-}" ] && EXTRA+=(--set "train.epochs=${SW_DEMO_EPOCHS}")
+
+stamp="$DATA/.demo_${SCENES}x${SAMPLES}"
+if [ ! -f "$stamp" ]; then
+  echo "demo: generating the synthetic world ($SCENES scenes x $SAMPLES key frames) in $DATA"
+  rm -rf "$DATA"
+  "$BIN" synth --out "$DATA" --scenes "$SCENES" --samples-per-scene "$SAMPLES" --image-size 352x198 --seed 1
+  touch "$stamp"
+fi
+"$BIN" data check --dataroot "$DATA" --version v1.0-synth
+
+echo "demo: training configs/tiny.yaml into $WORK"
+"$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" --resume auto
+CKPT="$(ls -t "$WORK"/checkpoints/epoch_*.pt | head -1)"
+
+echo "demo: evaluating $CKPT on the held-out synthetic scenes"
+"$BIN" eval --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" \
+  --checkpoint "$CKPT" --out "$WORK/eval"
+cat "$WORK/eval/forecast_table.md"
+echo "demo: metrics in $WORK/eval/metrics.json"

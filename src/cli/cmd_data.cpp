@@ -1,0 +1,255 @@
+// `sparseworld data check|inspect`: validate a nuScenes + Occ3D dataset folder, or print everything the
+// pipeline derives for one sample token as one JSON object (data-eval-spec §1.3, §2).
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "cli/registry.h"
+#include "core/error.h"
+#include "core/strings.h"
+#include "data/dataset.h"
+#include "data/npz.h"
+#include "data/occ_gt.h"
+#include "data/temporal.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string q(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': o += "\\\""; break;
+      case '\\': o += "\\\\"; break;
+      case '\n': o += "\\n"; break;
+      case '\t': o += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char b[8];
+          std::snprintf(b, sizeof(b), "\\u%04x", c);
+          o += b;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+std::string num(double v) { return std::isfinite(v) ? sw::format_double(v) : "null"; }
+template <class M>
+std::string mat(const M& m) {
+  std::string o = "[";
+  for (int r = 0; r < m.rows(); ++r) {
+    o += r ? ", [" : "[";
+    for (int c = 0; c < m.cols(); ++c) o += (c ? ", " : "") + num(m(r, c));
+    o += "]";
+  }
+  return o + "]";
+}
+std::string strs(const std::vector<std::string>& v) {
+  std::string o = "[";
+  for (size_t i = 0; i < v.size(); ++i) o += (i ? ", " : "") + q(v[i]);
+  return o + "]";
+}
+
+/// Pretty object writer: one "key": value per line.
+struct Obj {
+  std::vector<std::pair<std::string, std::string>> f;
+  Obj& add(const std::string& k, const std::string& raw) {
+    f.emplace_back(k, raw);
+    return *this;
+  }
+  std::string str(int indent = 0) const {
+    std::string pad(static_cast<size_t>(indent + 2), ' ');
+    std::string o = "{\n";
+    for (size_t i = 0; i < f.size(); ++i)
+      o += pad + q(f[i].first) + ": " + f[i].second + (i + 1 < f.size() ? ",\n" : "\n");
+    return o + std::string(static_cast<size_t>(indent), ' ') + "}";
+  }
+  std::string inline_str() const {
+    std::string o = "{";
+    for (size_t i = 0; i < f.size(); ++i) o += (i ? ", " : "") + q(f[i].first) + ": " + f[i].second;
+    return o + "}";
+  }
+};
+
+struct DataArgs {
+  std::string dataroot, version = "v1.0-trainval", occ_root, token;
+  int num_frames = 5, num_future = 6, read_gt = 3;
+  bool metadata_only = false;
+};
+
+void add_common(CLI::App& app, DataArgs& a) {
+  app.add_option("--dataroot", a.dataroot, "nuScenes root holding <version>/*.json and samples/")->required();
+  app.add_option("--version", a.version, "table folder name (v1.0-trainval, v1.0-mini, v1.0-synth, ...)")
+      ->capture_default_str();
+  app.add_option("--occ-root", a.occ_root, "Occ3D gts/ root (<occ-root>/<scene>/<token>/labels.npz)");
+  app.add_option("--num-frames", a.num_frames, "input key frames T (model.num_frames)")->capture_default_str()
+      ->check(CLI::Range(1, 16));
+  app.add_option("--num-future", a.num_future, "future key frames F")->capture_default_str()->check(CLI::Range(0, 16));
+}
+
+int run_check(const DataArgs& a) {
+  auto t0 = std::chrono::steady_clock::now();
+  sw::NuScenesTables t = sw::NuScenesTables::load(a.dataroot, a.version);
+  double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sw::TemporalOptions opt{a.num_frames, a.num_future};
+  auto index = sw::temporal_index(t, {}, opt);
+  bool ok = true;
+  Obj o;
+  o.add("dataroot", q(a.dataroot)).add("version", q(a.version)).add("tables_load_seconds", num(load_s));
+  o.add("scenes", std::to_string(t.scenes.size())).add("samples", std::to_string(t.samples.size()));
+  o.add("sample_data_records", std::to_string(t.sample_data_records_total));
+  o.add("key_frame_sample_data", std::to_string(t.sample_data.size()));
+  o.add("ego_pose_records", std::to_string(t.ego_pose_records_total));
+  o.add("annotations", std::to_string(t.annotations.size()));
+  o.add("temporal_samples", std::to_string(index.size()));
+  // every sample must have the 6 cameras and LIDAR_TOP as key frames
+  size_t incomplete = 0;
+  std::string first_incomplete;
+  for (const auto& s : t.samples) {
+    for (const char* ch : {"CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_FRONT_LEFT", "CAM_BACK", "CAM_BACK_LEFT",
+                           "CAM_BACK_RIGHT", "LIDAR_TOP"}) {
+      bool found = false;
+      for (const auto& d : s.data) found = found || t.sensors[d.first].channel == ch;
+      if (!found) {
+        if (!incomplete++) first_incomplete = s.token + " lacks " + ch;
+        break;
+      }
+    }
+  }
+  o.add("samples_missing_a_channel", std::to_string(incomplete));
+  if (incomplete) {
+    o.add("first_incomplete_sample", q(first_incomplete));
+    ok = false;
+  }
+  if (!a.metadata_only) {
+    size_t images = 0, missing = 0;
+    std::string first_missing;
+    for (const auto& sd : t.sample_data) {
+      if (t.channel_of(sd).rfind("CAM_", 0) != 0) continue;
+      ++images;
+      if (!fs::exists(fs::path(a.dataroot) / sd.filename)) {
+        if (!missing++) first_missing = sd.filename;
+      }
+    }
+    o.add("camera_images", std::to_string(images)).add("camera_images_missing", std::to_string(missing));
+    if (missing) {
+      o.add("first_missing_image", q(first_missing));
+      ok = false;
+    }
+    if (!a.occ_root.empty()) {
+      size_t present = 0, gt_missing = 0, read = 0;
+      std::string first;
+      for (const auto& s : t.samples) {
+        std::string p = sw::occ_path(a.occ_root, t.scenes[s.scene].name, s.token);
+        if (!fs::exists(p)) {
+          if (!gt_missing++) first = p;
+          continue;
+        }
+        ++present;
+        if (static_cast<int>(read) < a.read_gt) {
+          sw::read_occ3d_labels(p);  // throws a DataError naming the file when invalid
+          ++read;
+        }
+      }
+      o.add("occ_gt_present", std::to_string(present)).add("occ_gt_missing", std::to_string(gt_missing));
+      o.add("occ_gt_validated", std::to_string(read));
+      if (gt_missing) {
+        o.add("first_missing_occ_gt", q(first));
+        ok = false;
+      }
+    }
+  }
+  o.add("ok", ok ? "true" : "false");
+  std::cout << o.str() << std::endl;
+  return ok ? 0 : 1;
+}
+
+int run_inspect(const DataArgs& a) {
+  sw::NuScenesTables t = sw::NuScenesTables::load(a.dataroot, a.version);
+  int32_t si = t.sample_index(a.token);
+  sw::TemporalOptions opt{a.num_frames, a.num_future};
+  sw::TemporalSample s = sw::build_temporal_sample(t, si, opt);
+  Obj o;
+  o.add("token", q(s.token)).add("scene", q(s.scene)).add("frame_idx", std::to_string(s.frame_idx));
+  o.add("scene_len", std::to_string(s.scene_len)).add("in_index", s.in_index ? "true" : "false");
+  o.add("timestamp", std::to_string(s.timestamp));
+  o.add("history_tokens", strs(s.history_tokens)).add("future_tokens", strs(s.future_tokens));
+  o.add("lidar2ego", mat(s.lidar2ego)).add("ego2global", mat(s.ego2global));
+  std::string cams = "[\n";
+  for (size_t i = 0; i < s.cameras.size(); ++i) {
+    const auto& c = s.cameras[i];
+    Obj co;
+    co.add("frame", std::to_string(i / sw::kNumCameras)).add("channel", q(c.channel));
+    co.add("sample_token", q(c.sample_token)).add("image", q(c.filename));
+    co.add("image_exists", fs::exists(fs::path(a.dataroot) / c.filename) ? "true" : "false");
+    co.add("timestamp", std::to_string(c.timestamp));
+    co.add("intrinsic", mat(c.intrinsic)).add("sensor2ego", mat(c.sensor2ego)).add("ego2global", mat(c.ego2global));
+    co.add("ego2img", mat(c.ego2img));
+    cams += "    " + co.inline_str() + (i + 1 < s.cameras.size() ? ",\n" : "\n");
+  }
+  o.add("cameras", cams + "  ]");
+  Eigen::MatrixXd traj(s.traj.size(), 2), wp(s.waypoints.size(), 2);
+  for (size_t k = 0; k < s.traj.size(); ++k) {
+    traj.row(static_cast<Eigen::Index>(k)) = s.traj[k].transpose();
+    wp.row(static_cast<Eigen::Index>(k)) = s.waypoints[k].transpose();
+  }
+  o.add("ego_fut_traj", mat(traj)).add("ego_fut_waypoints", mat(wp));
+  std::string mask = "[";
+  for (size_t k = 0; k < s.traj_mask.size(); ++k) mask += (k ? ", " : "") + num(s.traj_mask[k]);
+  o.add("ego_fut_mask", mask + "]");
+  std::string fut = "[";
+  for (size_t k = 0; k < s.fut2cur.size(); ++k) fut += (k ? ", " : "") + mat(s.fut2cur[k]);
+  o.add("fut2cur", fut + "]");
+  std::string es = "[";
+  for (int i = 0; i < sw::kEgoStateDim; ++i) es += (i ? ", " : "") + num(s.ego_state[i]);
+  o.add("ego_state", es + "]");
+  o.add("ego_state_layout", q("a(3), cmd one-hot [right, left, straight](3), v(3), x_1..x_4 (3 each); LiDAR frame"));
+  std::string boxes = "[";
+  for (size_t k = 0; k < s.boxes.size(); ++k) boxes += (k ? ", " : "") + std::to_string(s.boxes[k].size());
+  o.add("planning_boxes_per_future_frame", boxes + "]");
+  if (!a.occ_root.empty()) {
+    torch::Tensor occ = torch::empty({a.num_future + 1, sw::kOccX, sw::kOccY, sw::kOccZ}, torch::kUInt8);
+    std::string counts = "[";
+    for (int k = 0; k <= a.num_future; ++k) {
+      const std::string& tok = k == 0 ? s.token : s.future_tokens[k - 1];
+      sw::Occ3DLabels l = sw::read_occ3d_labels(sw::occ_path(a.occ_root, s.scene, tok), false);
+      occ[k].copy_(sw::occ_to_tensor(l));
+      counts += (k ? ", " : "") + std::to_string(sw::occ_points(occ[k]).points.size(0));
+    }
+    torch::Tensor f2c = torch::empty({a.num_future, 4, 4}, torch::kFloat);
+    for (int k = 0; k < a.num_future; ++k)
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) f2c[k][r][c] = static_cast<float>(s.fut2cur[k](r, c));
+    Obj g;
+    g.add("points_per_frame", counts + "]");
+    g.add("stacked_points", std::to_string(sw::stacked_gt(occ, f2c, false).points.size(0)));
+    g.add("stacked_points_filtered", std::to_string(sw::stacked_gt(occ, f2c, true).points.size(0)));
+    o.add("occ_gt", g.inline_str());
+  }
+  std::cout << o.str() << std::endl;
+  return 0;
+}
+
+sw::cli::Register reg{{"data", "Check a nuScenes/Occ3D dataset folder or inspect one sample",
+                       [](CLI::App& app) -> std::function<int()> {
+                         app.require_subcommand(1);
+                         auto args = std::make_shared<DataArgs>();
+                         auto* check = app.add_subcommand(
+                             "check", "Load and validate the tables, count samples, check image and GT files "
+                                      "(prints one JSON object; exit 1 when files are missing)");
+                         add_common(*check, *args);
+                         check->add_option("--read-gt", args->read_gt, "fully read and validate this many GT files")
+                             ->capture_default_str();
+                         check->add_flag("--metadata-only", args->metadata_only, "only the tables: no file checks");
+                         auto* inspect = app.add_subcommand(
+                             "inspect", "Print the derived temporal sample of one token as one JSON object");
+                         add_common(*inspect, *args);
+                         inspect->add_option("--token", args->token, "sample token")->required();
+                         return [args, check]() { return check->parsed() ? run_check(*args) : run_inspect(*args); };
+                       }}};
+
+}  // namespace

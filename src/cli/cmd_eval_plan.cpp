@@ -1,0 +1,71 @@
+// `sparseworld eval-plan`: planning L2 / collision of predicted trajectories against GT waypoints and ST-P3
+// obstacle maps regenerated from the nuScenes tables (data-eval-spec 5.4; docs/evaluation.md).
+#include <fstream>
+#include <iostream>
+
+#include <spdlog/spdlog.h>
+
+#include "cli/registry.h"
+#include "core/config.h"
+#include "core/error.h"
+#include "eval/metric_tables.h"
+#include "eval/plan_eval.h"
+
+namespace {
+
+struct EvalPlanArgs {
+  std::string pred, dataroot, version = "v1.0-trainval", filter, json_out, csv_out, split, checkpoint;
+  bool admlp_variant = false;
+  sw::cli::ConfigOptions cfg;
+};
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  SW_CHECK_DATA(f.good(), "cannot write '", path, "'");
+  f << text;
+  SW_CHECK_DATA(f.good(), "error writing '", path, "'");
+}
+
+sw::cli::Register reg{
+    {"eval-plan", "Score predicted ego trajectories: L2 and collision at 1/2/3 s (ST-P3 and UniAD protocols)",
+     [](CLI::App& app) -> std::function<int()> {
+       auto a = std::make_shared<EvalPlanArgs>();
+       app.add_option("--pred", a->pred, "JSON {token: [[x, y] x 6]}: cumulative positions, current LiDAR frame (m)")
+           ->required();
+       app.add_option("--dataroot", a->dataroot, "nuScenes root (holds <version>/*.json)")->required();
+       app.add_option("--version", a->version, "table folder, e.g. v1.0-trainval")->capture_default_str();
+       app.add_option("--filter-tokens", a->filter,
+                      "token list (.txt, one per line; e.g. ST-P3 filter_token.txt); default: eval.plan_filter_tokens");
+       app.add_flag("--admlp-variant", a->admlp_variant,
+                    "AD-MLP PlanningMetric_3: zero near-stationary predictions, mirrored lateral axis, no obj_col");
+       app.add_option("--json", a->json_out, "write the metrics as JSON to this file");
+       app.add_option("--csv", a->csv_out, "write the table as CSV to this file");
+       app.add_option("--split", a->split, "split name printed with the table (e.g. val)");
+       app.add_option("--checkpoint", a->checkpoint, "checkpoint name printed with the table");
+       a->cfg.add_to(app, /*required=*/false);
+       return [a]() {
+         const sw::Config cfg = sw::load_config(a->cfg.paths, a->cfg.overrides);
+         const std::string filter_path = a->filter.empty() ? cfg.eval.plan_filter_tokens : a->filter;
+         const auto preds = sw::read_plan_predictions(a->pred);
+         const std::vector<std::string> filter =
+             filter_path.empty() ? std::vector<std::string>{} : sw::read_token_list(filter_path);
+         sw::NuScenesLoadOptions lo;
+         lo.annotations = true;
+         const sw::NuScenesTables tables = sw::NuScenesTables::load(a->dataroot, a->version, lo);
+         sw::PlanningOptions po;
+         po.admlp_variant = a->admlp_variant;
+         const sw::PlanEvalReport rep = sw::evaluate_planning(tables, preds, filter, po);
+         if (rep.filter_without_pred)
+           spdlog::warn("{} of {} filter tokens have no prediction and are skipped (intersection: {} samples)",
+                        rep.filter_without_pred, rep.num_filter, rep.result.num_samples);
+         if (rep.pred_outside_filter)
+           spdlog::warn("{} predictions are not in the filter list and are ignored", rep.pred_outside_filter);
+         const sw::ReportInfo info{"", a->split, sw::config_hash(cfg), a->checkpoint};
+         std::cout << sw::plan_table_markdown(rep.result, info);
+         if (!a->json_out.empty()) write_text(a->json_out, sw::plan_result_json(rep));
+         if (!a->csv_out.empty()) write_text(a->csv_out, sw::plan_table_csv(rep.result, info));
+         return 0;
+       };
+     }}};
+
+}  // namespace

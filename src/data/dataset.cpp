@@ -1,0 +1,143 @@
+// Occ3D-nuScenes temporal dataset (see dataset.h).
+#include "data/dataset.h"
+
+#include <filesystem>
+#include <fstream>
+#include <cstring>
+#include <set>
+
+#include "core/error.h"
+#include "data/index_cache.h"
+#include "data/npz.h"
+#include "data/occ_gt.h"
+
+namespace sw {
+
+namespace fs = std::filesystem;
+
+std::vector<int32_t> resolve_split(const NuScenesTables& t, const std::string& split) {
+  if (split == "all") {
+    std::vector<int32_t> all(t.scenes.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int32_t>(i);
+    return all;
+  }
+  std::string file = split;
+  static const std::set<std::string> official = {"train", "val", "test", "mini_train", "mini_val"};
+  if (official.count(split)) {
+    file = (fs::path(t.dataroot) / "splits" / (split + ".txt")).string();
+    if (!fs::exists(file))
+      SW_THROW(ConfigError, "split '", split, "': ", file,
+               " not found. Write the official scene list there, one name a line, e.g. with nuscenes-devkit: "
+               "python -c \"from nuscenes.utils.splits import create_splits_scenes as c; "
+               "print('\\n'.join(c()['", split, "']))\" > ", file, "  (or use data.*_split = all or a file)");
+  } else if (!fs::exists(file)) {
+    SW_THROW(ConfigError, "split '", split, "': not 'all', an official split name or an existing scene-list file");
+  }
+  std::ifstream f(file);
+  std::vector<int32_t> out;
+  std::string line;
+  size_t lineno = 0;
+  while (std::getline(f, line)) {
+    ++lineno;
+    auto b = line.find_first_not_of(" \t\r");
+    if (b == std::string::npos || line[b] == '#') continue;
+    auto e = line.find_last_not_of(" \t\r");
+    std::string name = line.substr(b, e - b + 1);
+    int32_t s = t.find_scene_by_name(name);
+    if (s < 0)
+      SW_THROW(DataError, file, ": line ", lineno, ": scene '", name, "' is not in ", t.dataroot, "/", t.version,
+               "/scene.json");
+    out.push_back(s);
+  }
+  return out;
+}
+
+std::shared_ptr<const NuScenesTables> load_tables(const DataConfig& cfg) {
+  return std::make_shared<NuScenesTables>(load_tables_cached(cfg.dataroot, cfg.version, cfg.cache_index));
+}
+
+std::string occ_path(const std::string& occ_root, const std::string& scene, const std::string& token) {
+  return (fs::path(occ_root) / scene / token / "labels.npz").string();
+}
+
+LoadedSample load_sample(const NuScenesTables& t, int32_t sample, const SampleLoadOptions& o, std::mt19937_64& rng) {
+  TemporalSample ts = build_temporal_sample(t, sample, o.temporal);
+  LoadedSample s;
+  s.token = ts.token;
+  s.scene = ts.scene;
+  s.aug = o.train ? train_augmentation(o.src_h, o.src_w, o.in_h, o.in_w, o.augment.resize_lim[0],
+                                       o.augment.resize_lim[1], o.augment.rand_flip, rng)
+                  : test_augmentation(o.src_h, o.src_w, o.in_h, o.in_w);
+  const Eigen::Matrix4d ida = s.aug.ida();
+  const int64_t N = static_cast<int64_t>(ts.cameras.size());
+  s.ego2img = torch::empty({N, 4, 4}, torch::kFloat);
+  std::vector<torch::Tensor> imgs;
+  for (int64_t i = 0; i < N; ++i) {
+    const CameraFrame& cf = ts.cameras[static_cast<size_t>(i)];
+    Eigen::Matrix4d m = ida * cf.ego2img;  // double, cast last
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) s.ego2img[i][r][c] = static_cast<float>(m(r, c));
+    std::string path = (fs::path(t.dataroot) / cf.filename).string();
+    s.image_paths.push_back(path);
+    if (o.load_images) imgs.push_back(normalize_image(apply_augmentation(read_jpeg(path), s.aug)));
+  }
+  if (o.load_images) s.images = torch::stack(imgs);
+  Eigen::Matrix4d e2l = ts.lidar2ego.inverse();
+  s.ego2lidar = torch::empty({4, 4}, torch::kFloat);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) s.ego2lidar[r][c] = static_cast<float>(e2l(r, c));
+  s.ego_state = torch::empty({kEgoStateDim}, torch::kFloat);
+  if (o.ego_state_table) {
+    const auto& row = o.ego_state_table->at(ts.token);
+    for (int i = 0; i < kEgoStateDim; ++i) s.ego_state[i] = row[i];
+  } else {
+    for (int i = 0; i < kEgoStateDim; ++i) s.ego_state[i] = static_cast<float>(ts.ego_state[i]);
+  }
+  const int64_t F = o.temporal.num_future;
+  s.traj = torch::empty({F, 2}, torch::kFloat);
+  s.traj_mask = torch::empty({F}, torch::kFloat);
+  s.fut2cur = torch::empty({F, 4, 4}, torch::kFloat);
+  for (int64_t k = 0; k < F; ++k) {
+    s.traj[k][0] = static_cast<float>(ts.traj[k].x());
+    s.traj[k][1] = static_cast<float>(ts.traj[k].y());
+    s.traj_mask[k] = ts.traj_mask[k];
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) s.fut2cur[k][r][c] = static_cast<float>(ts.fut2cur[k](r, c));
+  }
+  if (o.load_occ) {
+    s.occ = torch::empty({F + 1, kOccX, kOccY, kOccZ}, torch::kUInt8);
+    for (int64_t k = 0; k <= F; ++k) {
+      const std::string& tok = k == 0 ? ts.token : ts.future_tokens[k - 1];
+      Occ3DLabels l = read_occ3d_labels(occ_path(o.occ_root, ts.scene, tok), /*with_masks=*/false);
+      std::memcpy(s.occ[k].data_ptr<uint8_t>(), l.semantics.data(), l.semantics.size());
+    }
+  }
+  return s;
+}
+
+OccDataset::OccDataset(std::shared_ptr<const NuScenesTables> tables, const DataConfig& cfg,
+                       const TemporalOptions& temporal, const std::string& split, bool train)
+    : tables_(std::move(tables)) {
+  index_ = temporal_index(*tables_, resolve_split(*tables_, split), temporal);
+  opts_.temporal = temporal;
+  opts_.train = train;
+  opts_.occ_root = cfg.occ_root.empty() ? (fs::path(cfg.dataroot) / "gts").string() : cfg.occ_root;
+  opts_.src_h = static_cast<int>(cfg.source_size[0]);
+  opts_.src_w = static_cast<int>(cfg.source_size[1]);
+  opts_.in_h = static_cast<int>(cfg.input_size[0]);
+  opts_.in_w = static_cast<int>(cfg.input_size[1]);
+  opts_.augment = cfg.augment;
+  if (cfg.ego_state == "table") {
+    ego_table_ = std::make_shared<EgoStateTable>(EgoStateTable::load(cfg.ego_state_table));
+    opts_.ego_state_table = ego_table_.get();
+  }
+}
+
+LoadedSample OccDataset::get(size_t i, uint64_t seed) const {
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32), static_cast<uint32_t>(i),
+                    static_cast<uint32_t>(static_cast<uint64_t>(i) >> 32)};
+  std::mt19937_64 rng(seq);
+  return load_sample(*tables_, index_.at(i), opts_, rng);
+}
+
+}  // namespace sw

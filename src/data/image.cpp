@@ -1,0 +1,337 @@
+// Image pipeline (see image.h; data-eval-spec §3).
+#include "data/image.h"
+
+#include <jpeglib.h>
+
+#include <algorithm>
+#include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
+
+#ifdef SW_HAVE_OPENCV
+#include <opencv2/imgcodecs.hpp>
+#endif
+
+#include "core/error.h"
+#include "data/json.h"
+
+namespace sw {
+
+// ---------------------------------------------------------------- JPEG
+
+namespace {
+
+struct JpegErr {
+  jpeg_error_mgr mgr;
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX];
+};
+
+void jpeg_error_exit(j_common_ptr cinfo) {
+  JpegErr* e = reinterpret_cast<JpegErr*>(cinfo->err);
+  (*cinfo->err->format_message)(cinfo, e->message);
+  std::longjmp(e->jump, 1);
+}
+
+void jpeg_quiet(j_common_ptr cinfo, int level) {
+  if (level < 0) cinfo->err->num_warnings++;  // a warning (e.g. premature end of data); trace messages ignored
+}
+
+// Kept free of C++ objects with destructors between setjmp and longjmp.
+bool decode_rgb(const std::string& bytes, ImageU8& out, char* message) {
+  jpeg_decompress_struct cinfo;
+  JpegErr err;
+  cinfo.err = jpeg_std_error(&err.mgr);
+  err.mgr.error_exit = jpeg_error_exit;
+  err.mgr.emit_message = jpeg_quiet;
+  if (setjmp(err.jump)) {
+    std::strncpy(message, err.message, JMSG_LENGTH_MAX);
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  jpeg_create_decompress(&cinfo);
+  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&cinfo, TRUE);
+  cinfo.out_color_space = JCS_RGB;
+  jpeg_start_decompress(&cinfo);
+  out.width = static_cast<int>(cinfo.output_width);
+  out.height = static_cast<int>(cinfo.output_height);
+  out.channels = 3;
+  out.data.resize(static_cast<size_t>(out.width) * out.height * 3);
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW row = out.data.data() + static_cast<size_t>(cinfo.output_scanline) * out.width * 3;
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  bool warned = err.mgr.num_warnings > 0;  // e.g. premature end of data: treated as corrupt
+  if (warned) {
+    std::snprintf(message, JMSG_LENGTH_MAX, "corrupt or truncated JPEG data (%ld libjpeg warnings)",
+                  err.mgr.num_warnings);
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  jpeg_finish_decompress(&cinfo);
+  jpeg_destroy_decompress(&cinfo);
+  return true;
+}
+
+}  // namespace
+
+ImageU8 decode_jpeg_libjpeg(const std::string& bytes, const std::string& what) {
+  ImageU8 img;
+  char message[JMSG_LENGTH_MAX] = {0};
+  if (!decode_rgb(bytes, img, message)) SW_THROW(DataError, what, ": cannot decode JPEG: ", message);
+  for (size_t i = 0; i < img.data.size(); i += 3) std::swap(img.data[i], img.data[i + 2]);  // RGB -> BGR
+  return img;
+}
+
+#ifdef SW_HAVE_OPENCV
+ImageU8 decode_jpeg_opencv(const std::string& bytes, const std::string& what) {
+  cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
+  cv::Mat m = cv::imdecode(buf, cv::IMREAD_COLOR);
+  if (m.empty()) SW_THROW(DataError, what, ": cannot decode JPEG (cv::imdecode failed)");
+  ImageU8 img;
+  img.height = m.rows;
+  img.width = m.cols;
+  img.channels = 3;
+  img.data.resize(static_cast<size_t>(m.rows) * m.cols * 3);
+  for (int y = 0; y < m.rows; ++y) std::memcpy(img.data.data() + static_cast<size_t>(y) * m.cols * 3, m.ptr(y), m.cols * 3);
+  return img;
+}
+#endif
+
+ImageU8 read_jpeg(const std::string& path) {
+  std::string bytes;
+  try {
+    bytes = json::read_text_file(path);
+  } catch (const DataError&) {
+    SW_THROW(DataError, path, ": cannot open image");
+  }
+#ifdef SW_HAVE_OPENCV
+  return decode_jpeg_opencv(bytes, path);
+#else
+  return decode_jpeg_libjpeg(bytes, path);
+#endif
+}
+
+// ---------------------------------------------------------------- Pillow resample port
+
+namespace {
+
+constexpr int kPrecisionBits = 32 - 8 - 2;
+
+double bicubic_filter(double x) {
+  const double a = -0.5;
+  if (x < 0.0) x = -x;
+  if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1;
+  if (x < 2.0) return (((x - 5) * x + 8) * x - 4) * a;
+  return 0.0;
+}
+constexpr double kBicubicSupport = 2.0;
+
+// Pillow precompute_coeffs + normalize_coeffs_8bpc. Returns ksize; bounds = (xmin, xcount) per output.
+int precompute_coeffs(int in_size, float in0, float in1, int out_size, std::vector<int>& bounds,
+                      std::vector<int32_t>& kk) {
+  double scale = static_cast<double>(in1 - in0) / out_size;
+  double filterscale = scale < 1.0 ? 1.0 : scale;
+  double support = kBicubicSupport * filterscale;
+  int ksize = static_cast<int>(std::ceil(support)) * 2 + 1;
+  std::vector<double> pre(static_cast<size_t>(out_size) * ksize, 0.0);
+  bounds.assign(static_cast<size_t>(out_size) * 2, 0);
+  for (int xx = 0; xx < out_size; ++xx) {
+    double center = in0 + (xx + 0.5) * scale;
+    double ww = 0.0;
+    double ss = 1.0 / filterscale;
+    int xmin = static_cast<int>(center - support + 0.5);
+    if (xmin < 0) xmin = 0;
+    int xmax = static_cast<int>(center + support + 0.5);
+    if (xmax > in_size) xmax = in_size;
+    xmax -= xmin;
+    double* k = &pre[static_cast<size_t>(xx) * ksize];
+    for (int x = 0; x < xmax; ++x) {
+      double w = bicubic_filter((x + xmin - center + 0.5) * ss);
+      k[x] = w;
+      ww += w;
+    }
+    for (int x = 0; x < xmax; ++x)
+      if (ww != 0.0) k[x] /= ww;
+    bounds[xx * 2] = xmin;
+    bounds[xx * 2 + 1] = xmax;
+  }
+  kk.resize(pre.size());
+  for (size_t i = 0; i < pre.size(); ++i) {
+    if (pre[i] < 0)
+      kk[i] = static_cast<int32_t>(-0.5 + pre[i] * (1 << kPrecisionBits));
+    else
+      kk[i] = static_cast<int32_t>(0.5 + pre[i] * (1 << kPrecisionBits));
+  }
+  return ksize;
+}
+
+inline uint8_t clip8(int32_t v) {
+  int32_t s = v >> kPrecisionBits;
+  return static_cast<uint8_t>(s < 0 ? 0 : (s > 255 ? 255 : s));
+}
+
+}  // namespace
+
+ImageU8 resize_bicubic_pillow(const ImageU8& in, int out_w, int out_h) {
+  SW_CHECK(out_w > 0 && out_h > 0 && in.width > 0 && in.height > 0, "resize_bicubic_pillow: bad sizes ", in.width,
+           "x", in.height, " -> ", out_w, "x", out_h);
+  const int C = in.channels;
+  if (out_w == in.width && out_h == in.height) return in;
+  std::vector<int> bh, bv;
+  std::vector<int32_t> kh, kv;
+  const bool need_h = out_w != in.width;
+  const bool need_v = out_h != in.height;
+  int ksh = precompute_coeffs(in.width, 0.f, static_cast<float>(in.width), out_w, bh, kh);
+  int ksv = precompute_coeffs(in.height, 0.f, static_cast<float>(in.height), out_h, bv, kv);
+  const int ybox_first = bv[0];
+  const int ybox_last = bv[out_h * 2 - 2] + bv[out_h * 2 - 1];
+
+  ImageU8 tmp;
+  const ImageU8* src = &in;
+  int row_offset = 0;  // rows of `src` start at source row row_offset
+  if (need_h) {
+    tmp.width = out_w;
+    tmp.height = ybox_last - ybox_first;
+    tmp.channels = C;
+    tmp.data.resize(static_cast<size_t>(tmp.width) * tmp.height * C);
+    for (int yy = 0; yy < tmp.height; ++yy) {
+      const uint8_t* row = in.data.data() + static_cast<size_t>(yy + ybox_first) * in.width * C;
+      uint8_t* orow = tmp.data.data() + static_cast<size_t>(yy) * out_w * C;
+      for (int xx = 0; xx < out_w; ++xx) {
+        const int xmin = bh[xx * 2], xcnt = bh[xx * 2 + 1];
+        const int32_t* k = &kh[static_cast<size_t>(xx) * ksh];
+        for (int c = 0; c < C; ++c) {
+          int32_t ss = 1 << (kPrecisionBits - 1);
+          for (int x = 0; x < xcnt; ++x) ss += static_cast<int32_t>(row[(x + xmin) * C + c]) * k[x];
+          orow[xx * C + c] = clip8(ss);
+        }
+      }
+    }
+    src = &tmp;
+    row_offset = ybox_first;
+  }
+  if (!need_v) {
+    // Pillow: only the horizontal pass; tmp spans all rows here (ybox covers the full height)
+    return tmp;
+  }
+  ImageU8 out;
+  out.width = src->width;
+  out.height = out_h;
+  out.channels = C;
+  out.data.resize(static_cast<size_t>(out.width) * out_h * C);
+  const int W = src->width;
+  for (int yy = 0; yy < out_h; ++yy) {
+    const int ymin = bv[yy * 2] - row_offset, ycnt = bv[yy * 2 + 1];
+    const int32_t* k = &kv[static_cast<size_t>(yy) * ksv];
+    uint8_t* orow = out.data.data() + static_cast<size_t>(yy) * W * C;
+    for (int xc = 0; xc < W * C; ++xc) {
+      int32_t ss = 1 << (kPrecisionBits - 1);
+      for (int y = 0; y < ycnt; ++y)
+        ss += static_cast<int32_t>(src->data[static_cast<size_t>(y + ymin) * W * C + xc]) * k[y];
+      orow[xc] = clip8(ss);
+    }
+  }
+  return out;
+}
+
+ImageU8 crop_zero_fill(const ImageU8& in, int x0, int y0, int w, int h) {
+  ImageU8 out;
+  out.width = w;
+  out.height = h;
+  out.channels = in.channels;
+  out.data.assign(static_cast<size_t>(w) * h * in.channels, 0);
+  const int C = in.channels;
+  for (int y = 0; y < h; ++y) {
+    int sy = y + y0;
+    if (sy < 0 || sy >= in.height) continue;
+    int xa = std::max(0, -x0), xb = std::min(w, in.width - x0);
+    if (xb <= xa) continue;
+    std::memcpy(out.data.data() + (static_cast<size_t>(y) * w + xa) * C,
+                in.data.data() + (static_cast<size_t>(sy) * in.width + xa + x0) * C, static_cast<size_t>(xb - xa) * C);
+  }
+  return out;
+}
+
+void flip_horizontal(ImageU8& img) {
+  const int C = img.channels;
+  for (int y = 0; y < img.height; ++y) {
+    uint8_t* row = img.data.data() + static_cast<size_t>(y) * img.width * C;
+    for (int a = 0, b = img.width - 1; a < b; ++a, --b)
+      for (int c = 0; c < C; ++c) std::swap(row[a * C + c], row[b * C + c]);
+  }
+}
+
+// ---------------------------------------------------------------- augmentation
+
+Eigen::Matrix4d ImageAug::ida() const {
+  Eigen::Matrix2d A = resize * Eigen::Matrix2d::Identity();
+  Eigen::Vector2d b(-crop_x, -crop_y);
+  if (flip) {
+    Eigen::Matrix2d F;
+    F << -1, 0, 0, 1;
+    A = F * A;
+    b = F * b + Eigen::Vector2d(out_w, 0);
+  }
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<2, 2>() = A;
+  m.block<2, 1>(0, 2) = b;
+  return m;
+}
+
+ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w) {
+  ImageAug a;
+  a.resize = std::max(static_cast<double>(in_h) / src_h, static_cast<double>(in_w) / src_w);
+  a.resize_w = static_cast<int>(src_w * a.resize);
+  a.resize_h = static_cast<int>(src_h * a.resize);
+  a.crop_y = a.resize_h - in_h;
+  a.crop_x = static_cast<int>(std::max(0, a.resize_w - in_w) / 2.0);
+  a.out_w = in_w;
+  a.out_h = in_h;
+  return a;
+}
+
+namespace {
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
+}  // namespace
+
+ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
+                            std::mt19937_64& rng) {
+  ImageAug a;
+  a.resize = lo + (hi - lo) * uniform01(rng);
+  a.resize_w = static_cast<int>(src_w * a.resize);
+  a.resize_h = static_cast<int>(src_h * a.resize);
+  a.crop_y = a.resize_h - in_h;
+  a.crop_x = static_cast<int>(uniform01(rng) * std::max(0, a.resize_w - in_w));
+  a.flip = rand_flip && uniform01(rng) < 0.5;
+  a.out_w = in_w;
+  a.out_h = in_h;
+  return a;
+}
+
+ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug) {
+  ImageU8 r = resize_bicubic_pillow(img, aug.resize_w, aug.resize_h);
+  ImageU8 c = crop_zero_fill(r, aug.crop_x, aug.crop_y, aug.out_w, aug.out_h);
+  if (aug.flip) flip_horizontal(c);
+  return c;
+}
+
+torch::Tensor normalize_image(const ImageU8& bgr) {
+  SW_CHECK(bgr.channels == 3, "normalize_image: expected 3 channels, got ", bgr.channels);
+  const int H = bgr.height, W = bgr.width;
+  torch::Tensor out = torch::empty({3, H, W}, torch::kFloat);
+  float* o = out.data_ptr<float>();
+  const float mean[3] = {123.675f, 116.28f, 103.53f};
+  const float stdv[3] = {58.395f, 57.12f, 57.375f};
+  const size_t plane = static_cast<size_t>(H) * W;
+  for (size_t i = 0; i < plane; ++i) {
+    for (int c = 0; c < 3; ++c) {  // output RGB channel c comes from BGR channel 2 - c
+      o[c * plane + i] = (static_cast<float>(bgr.data[i * 3 + (2 - c)]) - mean[c]) / stdv[c];
+    }
+  }
+  return out;
+}
+
+}  // namespace sw

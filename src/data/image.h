@@ -1,0 +1,68 @@
+// Image pipeline (data-eval-spec §3): JPEG decode, Pillow-exact antialiased BICUBIC resize, zero-filled crop,
+// horizontal flip, the augmentation draw and its 4x4 image-augmentation (IDA) matrix, normalisation.
+#pragma once
+#include <torch/torch.h>
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace sw {
+
+/// 8-bit interleaved image, row-major H x W x C (C = 3, BGR after decoding, as cv2/mmcv).
+struct ImageU8 {
+  int height = 0, width = 0, channels = 3;
+  std::vector<uint8_t> data;
+  uint8_t& at(int y, int x, int c) { return data[(static_cast<size_t>(y) * width + x) * channels + c]; }
+  uint8_t at(int y, int x, int c) const { return data[(static_cast<size_t>(y) * width + x) * channels + c]; }
+};
+
+/// Decode JPEG bytes to BGR with libjpeg(-turbo) defaults (JDCT_ISLOW, fancy upsampling). `what` names the
+/// source in errors (DataError on a corrupt or truncated stream).
+ImageU8 decode_jpeg_libjpeg(const std::string& bytes, const std::string& what);
+#ifdef SW_HAVE_OPENCV
+/// Decode with cv::imdecode(IMREAD_COLOR) (BGR).
+ImageU8 decode_jpeg_opencv(const std::string& bytes, const std::string& what);
+#endif
+/// Read and decode a JPEG file to BGR: OpenCV when built with it (SW_HAVE_OPENCV), else libjpeg.
+ImageU8 read_jpeg(const std::string& path);
+
+/// Exact port of Pillow's Image.resize(size, BICUBIC) for 8-bit images (ImagingResample: a = -0.5, support
+/// 2 * max(1, scale), separable horizontal then vertical pass, fixed-point coefficients with PRECISION_BITS =
+/// 32 - 8 - 2, rounding and clipping to uint8 after each pass).
+ImageU8 resize_bicubic_pillow(const ImageU8& in, int out_width, int out_height);
+
+/// PIL crop((x0, y0, x0 + w, y0 + h)): pixels outside the source are 0.
+ImageU8 crop_zero_fill(const ImageU8& in, int x0, int y0, int w, int h);
+/// PIL transpose(FLIP_LEFT_RIGHT), in place.
+void flip_horizontal(ImageU8& img);
+
+/// One augmentation draw, shared by all images of a sample (spec §3.2).
+struct ImageAug {
+  double resize = 1;            ///< nominal scale r (the IDA uses r, not resize_w / W)
+  int resize_w = 0, resize_h = 0;  ///< (int(W r), int(H r)) with the nominal source size (H, W)
+  int crop_x = 0, crop_y = 0;   ///< crop box origin in the resized image; the box is input_w x input_h
+  int out_w = 0, out_h = 0;     ///< network input size
+  bool flip = false;
+  /// 4x4 IDA: [0:2, 0:2] = A, [0:2, 2] = b with A = r I, b = -(crop_x, crop_y); flip: u' = out_w - u.
+  Eigen::Matrix4d ida() const;
+};
+
+/// Test-time transform: r = max(in_h / H, in_w / W), bottom crop, horizontally centred
+/// (crop_x = int(max(0, newW - in_w) / 2)), no flip. Sizes are (H, W).
+ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w);
+/// Training draw: r ~ U(lo, hi), crop_y = newH - in_h (bottom), crop_x = int(U(0, max(0, newW - in_w))),
+/// flip with p = 0.5 if `rand_flip`. Draw order: resize, crop_x, flip (deterministic for a given rng state).
+ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
+                            std::mt19937_64& rng);
+
+/// resize -> crop -> flip of one decoded image (the image is first resized to (resize_w, resize_h) whatever
+/// its real size, as PIL does with the nominal dims).
+ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug);
+
+/// (3, H, W) float32: BGR -> RGB, then (x - [123.675, 116.28, 103.53]) / [58.395, 57.12, 57.375] per RGB channel.
+torch::Tensor normalize_image(const ImageU8& bgr);
+
+}  // namespace sw

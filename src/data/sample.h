@@ -1,0 +1,45 @@
+// One loaded training/evaluation sample and a batch of them: the contract between the data pipeline and the
+// trainer/model (data-eval-spec §2-§4, model-spec §1).
+//
+// Shapes (T = num_frames, V = 6 cameras, F = future frames, (H, W) = data.input_size, B = batch):
+//   images     (T*V, 3, H, W) float32  normalised RGB ((x - mean) / std), frame-major [c: 6 cams][c-1: 6 cams]...
+//                                      camera order CAM_FRONT, FRONT_RIGHT, FRONT_LEFT, BACK, BACK_LEFT, BACK_RIGHT
+//   ego2img    (T*V, 4, 4) float32     current ego frame -> homogeneous pixels (u d, v d, d, 1) of the augmented
+//                                      image: IDA · K4 · inv(ego2global_C · sensor2ego_C) · ego2global_L(current)
+//   ego2lidar  (4, 4) float32          current ego -> current LiDAR
+//   ego_state  (21,) float32           [a(3), cmd(3), v(3), x1..x4(12)] (temporal.h) or the external table row
+//   traj       (F, 2) float32          per-step [dx, dy] of the ego, current LiDAR frame (x right, y forward), m
+//   traj_mask  (F,) float32            1 for real future steps (always 1 inside the index rule)
+//   fut2cur    (F, 4, 4) float32       T_{k->0}: future ego frame k -> current ego frame, k = 1..F
+//   occ        (F+1, 200, 200, 16) uint8  Occ3D semantics of frames c, c+1..c+F (each in its own ego frame),
+//                                      17 = free; undefined (not defined()) when GT is not loaded
+// A batch has the same fields with a leading B dimension (occ only when every sample has it).
+#pragma once
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "data/image.h"
+
+namespace sw {
+
+struct LoadedSample {
+  torch::Tensor images, ego2img, ego2lidar, ego_state, traj, traj_mask, fut2cur, occ;
+  std::string token, scene;
+  std::vector<std::string> image_paths;  ///< T*V absolute paths, same order as images (feature-cache keys)
+  ImageAug aug;                          ///< the one augmentation draw applied to every image
+};
+
+struct SampleBatch {
+  torch::Tensor images, ego2img, ego2lidar, ego_state, traj, traj_mask, fut2cur, occ;
+  std::vector<std::string> tokens, scenes;
+  std::vector<std::vector<std::string>> image_paths;
+  int64_t size() const { return static_cast<int64_t>(tokens.size()); }
+};
+
+/// Stack samples along a new leading dimension. All samples must have the same shapes; `images` / `occ`
+/// are stacked only when every sample defines them. Throws sw::Error on a shape mismatch.
+SampleBatch collate(const std::vector<LoadedSample>& samples);
+
+}  // namespace sw

@@ -1,0 +1,39 @@
+// Result tables (Markdown for humans, CSV for scripts) of the occupancy and planning metrics. Every table
+// carries its protocol line, split, sample count, config hash and checkpoint, so a number is never separated from
+// how it was measured. Values are printed x100 with 2 decimals (paper convention); NaN prints as "nan".
+#pragma once
+#include <string>
+
+namespace sw {
+
+class ForecastOccEvaluator;
+struct PlanningResult;
+
+/// What a table was computed on (all strings are printed verbatim; empty ones print as "-").
+struct ReportInfo {
+  std::string protocol;     ///< e.g. "Occ3D-nuScenes, no visibility mask, 17-class mIoU, dataset-level confusion"
+  std::string split;        ///< e.g. "val"
+  std::string config_hash;  ///< sw::config_hash of the resolved config
+  std::string checkpoint;   ///< checkpoint path or name
+};
+
+/// Protocol line for the occupancy metrics with mask "none", "camera" or "lidar".
+std::string occ_protocol(const std::string& mask);
+
+/// Occupancy: rows mIoU, IoU and one row per class 0..16; columns = horizons (+ "Avg." when there is a future
+/// horizon). Header lines state protocol, split, samples (per horizon), config hash and checkpoint.
+std::string occ_table_markdown(const ForecastOccEvaluator& ev, const ReportInfo& info);
+/// CSV: leading "# key: value" lines, then `metric,<h0>,<h1>,...[,avg]` and the same rows as the Markdown.
+std::string occ_table_csv(const ForecastOccEvaluator& ev, const ReportInfo& info);
+
+/// Planning: rows L2 (m) and Col. (%) under the ST-P3 (average up to T) and UniAD (value at T) protocols, plus
+/// the point-collision variant; columns 1 s / 2 s / 3 s / Avg.
+std::string plan_table_markdown(const PlanningResult& r, const ReportInfo& info);
+std::string plan_table_csv(const PlanningResult& r, const ReportInfo& info);
+
+/// x100 with 2 decimals, "nan" for NaN.
+std::string pct2(double fraction);
+/// 2 decimals, "nan" for NaN (L2 in metres).
+std::string fixed2(double value);
+
+}  // namespace sw

@@ -1,0 +1,172 @@
+// get_occ (model-spec 9, data-eval-spec 5.3). Follows the reference op by op so that results match bit for
+// bit where the same float32 ops are used (e.g. 0.1 / rho is computed as reciprocal(rho) * 0.1 like Python's
+// scalar / tensor, and the voxel index uses floor division, not floor(a / b)).
+#include "eval/voxelize.h"
+
+#include <cmath>
+
+#include "core/error.h"
+#include "eval/eval_config.h"
+#include "models/model_config.h"
+
+namespace sw {
+
+namespace {
+constexpr int64_t kManmade = 15;
+constexpr int64_t kVegetation = 16;
+
+// Euclidean norm over the last axis (what Python's torch.norm(x, dim=-1) dispatches to)
+torch::Tensor norm_last(const torch::Tensor& x) {
+  const std::vector<int64_t> last{-1};
+  return at::linalg_vector_norm(x, 2, last);
+}
+
+void check_pair(const torch::Tensor& scores, const torch::Tensor& points, const char* what) {
+  SW_CHECK(scores.dim() == 3 && points.dim() == 3 && points.size(2) == 3 && scores.size(0) == points.size(0) &&
+               scores.size(1) == points.size(1),
+           what, ": expected scores (Q, R, C) and points (Q, R, 3), got ", scores.sizes(), " and ", points.sizes());
+}
+}  // namespace
+
+VoxelizeOptions VoxelizeOptions::from_config(const ModelConfig& model, const EvalConfig& eval) {
+  VoxelizeOptions o;
+  SW_CHECK(model.pc_range.size() == 6, "model.pc_range needs 6 values, got ", model.pc_range.size());
+  for (size_t i = 0; i < 6; ++i) o.pc_range[i] = model.pc_range[i];
+  o.voxel_size = model.voxel_size;
+  o.score_thr = eval.score_thr;
+  o.ctr_dist_thr = eval.ctr_dist_thr;
+  o.spread_thr = eval.spread_thr;
+  o.padding = eval.padding;
+  o.validate();
+  return o;
+}
+
+std::array<int64_t, 3> VoxelizeOptions::grid_dims() const {
+  std::array<int64_t, 3> d{};
+  for (int a = 0; a < 3; ++a) d[a] = std::llround((pc_range[a + 3] - pc_range[a]) / voxel_size);
+  return d;
+}
+
+void VoxelizeOptions::validate() const {
+  for (int a = 0; a < 3; ++a)
+    if (!(pc_range[a + 3] > pc_range[a]))
+      SW_THROW(ConfigError, "voxelisation: pc_range axis ", a, " is empty (", pc_range[a], " .. ", pc_range[a + 3], ")");
+  if (!(voxel_size > 0)) SW_THROW(ConfigError, "voxelisation: voxel_size must be > 0, got ", voxel_size);
+  if (score_thr.empty() || score_thr.size() > 255)
+    SW_THROW(ConfigError, "voxelisation: score_thr needs 1..255 values (one per class), got ", score_thr.size());
+}
+
+torch::Tensor threshold_tensor(const VoxelizeOptions& opts, const torch::Device& device) {
+  std::vector<float> t(opts.score_thr.begin(), opts.score_thr.end());
+  return torch::tensor(t, torch::dtype(torch::kFloat32)).to(device);
+}
+
+torch::Tensor spread_suppress(const torch::Tensor& scores, const torch::Tensor& points_norm, double spread_thr) {
+  check_pair(scores, points_norm, "spread_suppress");
+  const torch::Tensor centre = points_norm.mean(1, /*keepdim=*/true);
+  const torch::Tensor rho = norm_last(points_norm - centre);  // (Q, R)
+  // reference: s[mask] * clamp(thr / rho[mask], max=1); rho = 0 gives inf -> 1
+  const torch::Tensor factor = torch::clamp_max(rho.reciprocal() * spread_thr, 1.0).unsqueeze(-1);
+  torch::Tensor s = scores;
+  for (int64_t cls : {kManmade, kVegetation}) {
+    if (cls >= s.size(2)) continue;
+    const torch::Tensor mask = (s.argmax(-1) == cls).unsqueeze(-1);  // argmax recomputed after the 15 pass
+    s = torch::where(mask, s * factor, s);
+  }
+  return s;
+}
+
+torch::Tensor decode_points(const torch::Tensor& points_norm, const std::array<double, 6>& pc_range) {
+  std::vector<torch::Tensor> axes;
+  for (int64_t a = 0; a < 3; ++a)
+    axes.push_back(points_norm.select(-1, a) * (pc_range[a + 3] - pc_range[a]) + pc_range[a]);
+  return torch::stack(axes, -1);
+}
+
+torch::Tensor point_keep_mask(const torch::Tensor& scores, const torch::Tensor& points_m, const torch::Tensor& thr,
+                              double ctr_dist_thr) {
+  check_pair(scores, points_m, "point_keep_mask");
+  SW_CHECK(thr.dim() == 1 && thr.size(0) == scores.size(2), "point_keep_mask: ", thr.numel(),
+           " thresholds for ", scores.size(2), " classes");
+  const torch::Tensor centre = points_m.mean(1, true);
+  const torch::Tensor dist = norm_last(points_m - centre);
+  auto [max_score, arg] = scores.max(-1);
+  return (dist < ctr_dist_thr).logical_and(max_score > thr.index_select(0, arg.flatten()).view_as(max_score));
+}
+
+torch::Tensor scatter_max_voxels(const torch::Tensor& points_m, const torch::Tensor& scores,
+                                 const VoxelizeOptions& opts, const torch::Tensor& keep) {
+  SW_CHECK(points_m.dim() == 2 && points_m.size(1) == 3 && scores.dim() == 2 && scores.size(0) == points_m.size(0),
+           "scatter_max_voxels: expected points (P, 3) and scores (P, C), got ", points_m.sizes(), " and ",
+           scores.sizes());
+  const auto dims = opts.grid_dims();
+  const int64_t c = scores.size(1);
+  const auto fopt = torch::TensorOptions().dtype(torch::kFloat32).device(points_m.device());
+  const torch::Tensor pmin = torch::tensor({static_cast<float>(opts.pc_range[0]), static_cast<float>(opts.pc_range[1]),
+                                            static_cast<float>(opts.pc_range[2])}, torch::kFloat32)
+                                 .to(points_m.device());
+  const torch::Tensor vs = torch::full({3}, static_cast<float>(opts.voxel_size), fopt);
+  const torch::Tensor idx = torch::div(points_m.to(torch::kFloat32) - pmin, vs, "floor").to(torch::kLong);  // (P, 3)
+  const torch::Tensor hi = torch::tensor({dims[0], dims[1], dims[2]}, torch::kLong).to(points_m.device());
+  torch::Tensor inside = idx.ge(0).logical_and(idx.lt(hi)).all(-1);  // (P,)
+  if (keep.defined()) {
+    SW_CHECK(keep.dim() == 1 && keep.size(0) == points_m.size(0), "scatter_max_voxels: keep mask ", keep.sizes(),
+             " for ", points_m.size(0), " points");
+    inside = inside.logical_and(keep.to(torch::kBool));
+  }
+  const torch::Tensor v = idx.select(1, 0) * (dims[1] * dims[2]) + idx.select(1, 1) * dims[2] + idx.select(1, 2);
+  // Dropped and out-of-range points go to an extra dump row that is cut off afterwards: no boolean
+  // compaction (host sync) needed.
+  const int64_t nvox = dims[0] * dims[1] * dims[2];
+  const torch::Tensor row = torch::where(inside, v, torch::full_like(v, nvox));
+  torch::Tensor occ = torch::zeros({nvox + 1, c}, fopt);
+  // amax with include_self over a zero volume == per-voxel max, since scores are probabilities (>= 0)
+  occ = occ.scatter_reduce(0, row.unsqueeze(1).expand({row.size(0), c}), scores.to(torch::kFloat32), "amax",
+                           /*include_self=*/true);
+  return occ.narrow(0, 0, nvox).view({dims[0], dims[1], dims[2], c});
+}
+
+torch::Tensor close_and_restore(const torch::Tensor& occ, const torch::Tensor& thr) {
+  SW_CHECK(occ.dim() == 4 && thr.dim() == 1 && occ.size(3) == thr.size(0),
+           "close_and_restore: expected occ (X, Y, Z, C) and C thresholds, got ", occ.sizes(), " and ", thr.sizes());
+  const torch::Tensor vol = occ.permute({3, 0, 1, 2}).unsqueeze(0);  // (1, C, X, Y, Z)
+  const torch::Tensor dil = torch::max_pool3d(vol, {3, 3, 3}, {1, 1, 1}, {1, 1, 1});
+  const torch::Tensor ero = -torch::max_pool3d(-dil, {3, 3, 3}, {1, 1, 1}, {1, 1, 1});
+  auto [max_score, arg] = occ.max(-1);  // (X, Y, Z)
+  const torch::Tensor keep = max_score > thr.index_select(0, arg.flatten()).view_as(max_score);
+  const torch::Tensor closed = ero.squeeze(0).permute({1, 2, 3, 0});
+  return torch::where(keep.unsqueeze(-1), occ, closed);
+}
+
+torch::Tensor label_voxels(const torch::Tensor& occ, const torch::Tensor& thr) {
+  SW_CHECK(occ.dim() == 4 && thr.dim() == 1 && occ.size(3) == thr.size(0),
+           "label_voxels: expected occ (X, Y, Z, C) and C thresholds, got ", occ.sizes(), " and ", thr.sizes());
+  const int64_t c = occ.size(3);
+  const torch::Tensor occupied = (occ > thr).any(-1);
+  const torch::Tensor label = occ.argmax(-1);
+  return torch::where(occupied, label, torch::full_like(label, c)).to(torch::kUInt8);
+}
+
+torch::Tensor voxelize_occupancy(const torch::Tensor& logits, const torch::Tensor& points_norm,
+                                 const VoxelizeOptions& opts) {
+  opts.validate();
+  check_pair(logits, points_norm, "voxelize_occupancy");
+  SW_CHECK(logits.size(2) == opts.num_classes(), "voxelize_occupancy: logits have ", logits.size(2),
+           " classes but score_thr has ", opts.num_classes(), " values");
+  SW_CHECK(logits.device() == points_norm.device(), "voxelize_occupancy: logits on ", logits.device(),
+           " but points on ", points_norm.device());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor thr = threshold_tensor(opts, logits.device());
+  const torch::Tensor pts_n = points_norm.to(torch::kFloat32);
+  torch::Tensor scores = torch::sigmoid(logits.to(torch::kFloat32));          // step 1
+  scores = spread_suppress(scores, pts_n, opts.spread_thr);                    // step 2
+  const torch::Tensor pts_m = decode_points(pts_n, opts.pc_range);            // step 3
+  const torch::Tensor keep = point_keep_mask(scores, pts_m, thr, opts.ctr_dist_thr);
+  const int64_t c = scores.size(2);
+  torch::Tensor occ = scatter_max_voxels(pts_m.reshape({-1, 3}), scores.reshape({-1, c}), opts,  // step 4
+                                         keep.reshape({-1}));
+  if (opts.padding) occ = close_and_restore(occ, thr);                         // step 5
+  return label_voxels(occ, thr);                                               // step 6
+}
+
+}  // namespace sw

@@ -1,0 +1,43 @@
+// Exact 1-nearest-neighbour matching between point sets (model-spec 6.1), the matching behind the
+// Chamfer/point loss, the focal-loss targets and the TASS statistics.
+//
+// Semantics (those of the reference's mmcv brute-force KNN kernel, k = 1):
+//  * distance = squared Euclidean in metres, evaluated in float32 from direct coordinate differences as
+//    (dx*dx + dy*dy) + dz*dz (no ||a||^2 - 2ab + ||b||^2 expansion, so there is no cancellation error and the
+//    CPU and tensor paths below give bit-identical distances);
+//  * the best candidate is replaced only on a strictly smaller distance, so on a tie the lowest reference
+//    index wins;
+//  * a NaN distance never replaces the best, so a query whose distances are all NaN gets index 0.
+// Memory is O(N + M) on the CPU path and O(block * M) on the tensor path; no N x M matrix is formed.
+#pragma once
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <functional>
+
+namespace sw {
+
+struct NearestNeighbor {
+  torch::Tensor index;  ///< (N,) int64: for each query row, the index of its nearest reference row
+  torch::Tensor dist2;  ///< (N,) float32: that squared distance (m^2)
+};
+
+/// Nearest reference point of every query point.
+/// query: (N, 3), ref: (M, 3), any floating dtype (evaluated in float32), metres, same device; M >= 1 when
+/// N >= 1. CPU tensors go through nearest_neighbor_cpu, other devices through nearest_neighbor_blocked.
+/// `chunk` = query rows per parallel task (CPU) or per block (tensor path; capped by a memory budget).
+/// Not differentiable (results carry no gradient).
+NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
+
+/// CPU reference: SIMD over groups of query rows, all reference rows streamed in ascending order,
+/// query chunks spread over the intra-op thread pool. Requires M < 2^31.
+NearestNeighbor nearest_neighbor_cpu(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
+
+/// Device-agnostic path from ATen ops on blocks of query rows (same float32 formula; argmin returns the
+/// first minimum). Block rows = min(chunk, 2^25 / M) so each temporary stays around 128 MiB.
+NearestNeighbor nearest_neighbor_blocked(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
+
+/// A matcher that can replace nearest_neighbor (e.g. a CUDA kernel from src/ops); same contract.
+using NearestNeighborFn = std::function<NearestNeighbor(const torch::Tensor& query, const torch::Tensor& ref)>;
+
+}  // namespace sw

@@ -1,0 +1,435 @@
+// Dataset writer of `sparseworld synth` (see synth_generator.h, docs/synth.md).
+#include "synth/synth_generator.h"
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "core/error.h"
+#include "core/strings.h"
+#include "synth/synth_io.h"
+
+namespace sw::synth {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kLidar = "LIDAR_TOP";
+
+uint64_t fnv64(const std::string& s) {
+  uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+
+std::string num(double v) {
+  if (std::abs(v) < 1e-12) v = 0.0;  // no "-0"
+  return format_double(v);
+}
+
+std::string vec_json(std::initializer_list<double> v) {
+  std::string s = "[";
+  bool first = true;
+  for (double x : v) s += (first ? "" : ", ") + num(x), first = false;
+  return s + "]";
+}
+
+std::string quat_json(const Mat3& R) {
+  auto q = mat_to_quat(R);
+  return vec_json({q[0], q[1], q[2], q[3]});
+}
+
+std::string str_json(const std::string& s) { return "\"" + s + "\""; }
+
+/// Accumulates the records of one table as a JSON array, one record a line.
+struct Table {
+  std::string body;
+  size_t count = 0;
+  void add(const std::vector<std::pair<std::string, std::string>>& fields) {
+    body += count++ ? ",\n{" : "\n{";
+    for (size_t k = 0; k < fields.size(); ++k)
+      body += (k ? ", \"" : "\"") + fields[k].first + "\": " + fields[k].second;
+    body += "}";
+  }
+  std::string text() const { return "[" + body + (count ? "\n]\n" : "]\n"); }
+};
+
+std::string scene_name(int scene) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "scene-%04d", scene + 1);
+  return buf;
+}
+
+std::string log_name(const SynthOptions& opt, int scene) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "synth-s%llu-%04d", (unsigned long long)opt.seed, scene + 1);
+  return buf;
+}
+
+std::string sensor_filename(const SynthOptions& opt, int scene, const std::string& channel, int64_t ts, const char* ext) {
+  return "samples/" + channel + "/" + log_name(opt, scene) + "__" + channel + "__" + std::to_string(ts) + ext;
+}
+
+}  // namespace
+
+int64_t key_frame_timestamp(int scene, int k) {
+  return 1533000000000000LL + int64_t(scene) * 1000000000LL + int64_t(k) * 500000LL;
+}
+
+std::string make_token(uint64_t seed, const std::string& kind, int64_t a, int64_t b, int64_t c) {
+  uint64_t h = hash_combine(hash_combine(hash_combine(hash_combine(seed, fnv64(kind)), uint64_t(a)), uint64_t(b)), uint64_t(c));
+  uint64_t h2 = splitmix64(h ^ 0x5bd1e995ULL);
+  char buf[33];
+  std::snprintf(buf, sizeof(buf), "%016llx%016llx", (unsigned long long)h, (unsigned long long)h2);
+  return buf;
+}
+
+Pose ego_pose_at(const World& world, double t) {
+  Pose2 p = world.ego.pose_at(t);
+  Pose e;
+  e.R = rot_z(p.yaw);
+  e.t = {p.x, p.y, 0.0};
+  return e;
+}
+
+World scene_world(const SynthOptions& opt, int scene) {
+  WorldOptions wo;
+  wo.seed = opt.seed;
+  wo.scene_index = scene;
+  wo.duration_s = kKeyFrameDt * std::max(1, opt.samples_per_scene - 1);
+  return make_world(wo);
+}
+
+SampleRender render_sample(const World& world, int k, const SynthOptions& opt) {
+  SampleRender out;
+  const double t = kKeyFrameDt * k;
+  out.ego2world = ego_pose_at(world, t);
+  const double half = 130.0;
+  std::vector<Primitive> all = world.primitives_at(t), near;
+  near.reserve(all.size());
+  const Vec3& e = out.ego2world.t;
+  for (const Primitive& p : all)
+    if (p.xmax > e.x - half && p.xmin < e.x + half && p.ymax > e.y - half && p.ymin < e.y + half) near.push_back(p);
+  SceneIndex index(std::move(near), e.x, e.y, half, 3.0);
+  std::vector<uint32_t> stamp;
+  uint32_t ray_id = 0;
+  out.cams = make_camera_rig(opt.width, opt.height);
+  for (size_t c = 0; c < out.cams.size(); ++c)
+    out.images.push_back(render_camera(index, world, out.cams[c], out.ego2world,
+                                       hash_combine(world.seed, uint64_t(k) * 16 + c), &stamp, &ray_id));
+  out.lidar = lidar_scan(index, world, out.ego2world, opt.lidar_azimuth_steps, &stamp, &ray_id);
+  out.gt = voxelize(index, world, out.ego2world);
+  camera_visibility(out.cams, out.images, &out.gt);
+  lidar_visibility(out.lidar, &out.gt);
+
+  // annotations: objects within 60 m with a lidar return or a camera-visible part
+  std::vector<int> lidar_count(world.objects.size(), 0);
+  for (const LidarPoint& lp : out.lidar)
+    if (lp.object >= 0) ++lidar_count[size_t(lp.object)];
+  Pose world2ego = out.ego2world.inverse();
+  for (int i = 0; i < int(world.objects.size()); ++i) {
+    const Object& o = world.objects[size_t(i)];
+    Pose2 p = world.object_pose(i, t);
+    Vec3 c_ego = world2ego.apply({p.x, p.y, 0.5 * o.h});
+    if (std::hypot(c_ego.x, c_ego.y) > 60.0) continue;
+    int seen = 0;
+    double cy = std::cos(p.yaw), sy = std::sin(p.yaw);
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int h = 0; h < 3; ++h) {
+          double lx = 0.4 * a * o.l, ly = 0.4 * b * o.w, z = (0.15 + 0.35 * h) * o.h;
+          Vec3 q = world2ego.apply({p.x + cy * lx - sy * ly, p.y + sy * lx + cy * ly, z});
+          for (size_t cidx = 0; cidx < out.cams.size(); ++cidx) {
+            double u, v, depth;
+            const Camera& cam = out.cams[cidx];
+            if (!cam.project(q, &u, &v, &depth)) continue;
+            if (u < 0 || v < 0 || u >= cam.width || v >= cam.height) continue;
+            double dist = (cam.sensor2ego.inverse().apply(q)).norm();
+            if (dist < out.images[cidx].dist[size_t(int(v)) * cam.width + size_t(int(u))] + 0.3) {
+              ++seen;
+              break;
+            }
+          }
+        }
+    if (lidar_count[size_t(i)] == 0 && seen == 0) continue;
+    out.annotations.push_back({i, lidar_count[size_t(i)], seen / 27.0});
+  }
+  return out;
+}
+
+std::vector<uint8_t> sample_picture(const SampleRender& s, int* width, int* height) {
+  const int W = s.images[0].width, H = s.images[0].height;
+  const int bev = 400;
+  *width = 3 * W;
+  *height = 2 * H + bev + 8;
+  std::vector<uint8_t> pic(size_t(*width) * *height * 3, 16);
+  const int layout[2][3] = {{2, 0, 1}, {4, 3, 5}};  // FRONT_LEFT FRONT FRONT_RIGHT / BACK_LEFT BACK BACK_RIGHT
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) {
+      const CameraImage& img = s.images[size_t(layout[r][c])];
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int ch = 0; ch < 3; ++ch)
+            pic[(size_t(r * H + y) * *width + size_t(c * W + x)) * 3 + ch] = img.rgb[(size_t(y) * W + x) * 3 + ch];
+    }
+  const int x0 = (*width - bev) / 2, y0 = 2 * H + 8;
+  for (int r = 0; r < bev; ++r)
+    for (int c = 0; c < bev; ++c) {
+      int i = kOccX - 1 - r * kOccX / bev, j = kOccY - 1 - c * kOccY / bev;  // x forward = up, y left = left
+      Vec3 col(0, 0, 0);
+      for (int k = kOccZ - 1; k >= 0; --k) {
+        int cls = s.gt.semantics[occ_index(i, j, k)];
+        if (cls != kFree) {
+          col = class_albedo()[size_t(cls)] * (0.6 + 0.4 * k / (kOccZ - 1.0));
+          break;
+        }
+      }
+      if (std::abs(i - 100) <= 5 && std::abs(j - 100) <= 2) col = Vec3(1, 1, 1);  // ego
+      size_t o = (size_t(y0 + r) * *width + size_t(x0 + c)) * 3;
+      pic[o] = uint8_t(std::lround(std::min(1.0, col.x) * 255));
+      pic[o + 1] = uint8_t(std::lround(std::min(1.0, col.y) * 255));
+      pic[o + 2] = uint8_t(std::lround(std::min(1.0, col.z) * 255));
+    }
+  return pic;
+}
+
+SynthStats generate(const SynthOptions& opt) {
+  if (opt.scenes < 1 || opt.scenes > 9999) SW_THROW(ConfigError, "synth: --scenes must be in [1, 9999], got ", opt.scenes);
+  if (opt.samples_per_scene < 1)
+    SW_THROW(ConfigError, "synth: --samples-per-scene must be >= 1, got ", opt.samples_per_scene);
+  if (opt.width < 16 || opt.height < 16 || opt.width > 4096 || opt.height > 4096)
+    SW_THROW(ConfigError, "synth: --image-size must be within 16x16 .. 4096x4096, got ", opt.width, "x", opt.height);
+  if (opt.jpeg_quality < 1 || opt.jpeg_quality > 100)
+    SW_THROW(ConfigError, "synth: --jpeg-quality must be in [1, 100], got ", opt.jpeg_quality);
+  auto t0 = std::chrono::steady_clock::now();
+  const uint64_t seed = opt.seed;
+  const int S = opt.scenes, N = opt.samples_per_scene;
+  const std::vector<std::string> channels = {"CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_FRONT_LEFT", "CAM_BACK",
+                                             "CAM_BACK_LEFT", "CAM_BACK_RIGHT", kLidar};
+  int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+
+  // worlds (in parallel over scenes), then every key frame (in parallel over samples)
+  std::vector<World> worlds(static_cast<size_t>(S));
+  {
+    std::atomic<int> next{0};
+    std::vector<std::thread> pool;
+    std::mutex err_mu;
+    std::exception_ptr err;
+    for (int w = 0; w < std::min(threads, S); ++w)
+      pool.emplace_back([&] {
+        for (int s; (s = next++) < S;) {
+          try {
+            worlds[size_t(s)] = scene_world(opt, s);
+          } catch (...) {
+            std::lock_guard<std::mutex> lock(err_mu);
+            if (!err) err = std::current_exception();
+          }
+        }
+      });
+    for (auto& th : pool) th.join();
+    if (err) std::rethrow_exception(err);
+  }
+  auto sample_token = [&](int s, int k) { return make_token(seed, "sample", s, k); };
+  auto sd_token = [&](int s, int k, int ch) { return make_token(seed, "sample_data", s, k, ch); };
+
+  std::vector<std::vector<SampleRender::Annotation>> anns(size_t(S) * N);
+  std::vector<Pose> poses(size_t(S) * N);
+  {
+    std::atomic<int> next{0}, done{0};
+    std::vector<std::thread> pool;
+    std::mutex err_mu;
+    std::exception_ptr err;
+    const int total = S * N;
+    for (int w = 0; w < std::min(threads, total); ++w)
+      pool.emplace_back([&] {
+        for (int task; (task = next++) < total;) {
+          try {
+            int s = task / N, k = task % N;
+            SampleRender r = render_sample(worlds[size_t(s)], k, opt);
+            int64_t ts = key_frame_timestamp(s, k);
+            for (size_t c = 0; c < r.cams.size(); ++c)
+              write_bytes((fs::path(opt.out) / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
+                          jpeg_bytes(r.images[c].rgb, r.images[c].width, r.images[c].height, opt.jpeg_quality));
+            if (opt.lidar_files) {
+              Pose e2l = lidar_to_ego().inverse();
+              std::string bin;
+              bin.reserve(r.lidar.size() * 20);
+              for (const LidarPoint& lp : r.lidar) {
+                Vec3 q = e2l.apply(lp.p_ego);
+                float v[5] = {float(q.x), float(q.y), float(q.z), lp.intensity, float(lp.ring)};
+                bin.append(reinterpret_cast<const char*>(v), sizeof(v));
+              }
+              write_bytes((fs::path(opt.out) / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
+            }
+            std::vector<int64_t> shape = {kOccX, kOccY, kOccZ};
+            write_bytes((fs::path(opt.out) / "gts" / scene_name(s) / sample_token(s, k) / "labels.npz").string(),
+                        npz_bytes({{"semantics", shape, &r.gt.semantics},
+                                   {"mask_lidar", shape, &r.gt.mask_lidar},
+                                   {"mask_camera", shape, &r.gt.mask_camera}}));
+            anns[size_t(task)] = std::move(r.annotations);
+            poses[size_t(task)] = r.ego2world;
+            int d = ++done;
+            if (d % 20 == 0 || d == total) spdlog::info("synth: {}/{} key frames", d, total);
+          } catch (...) {
+            std::lock_guard<std::mutex> lock(err_mu);
+            if (!err) err = std::current_exception();
+            next = total;
+          }
+        }
+      });
+    for (auto& th : pool) th.join();
+    if (err) std::rethrow_exception(err);
+  }
+
+  // ---- tables ----
+  Table t_sensor, t_cs, t_log, t_scene, t_sample, t_sd, t_ego, t_inst, t_ann, t_cat, t_vis;
+  const std::vector<Camera> rig = make_camera_rig(opt.width, opt.height);
+  for (size_t ch = 0; ch < channels.size(); ++ch)
+    t_sensor.add({{"token", str_json(make_token(0, "sensor", int64_t(ch)))},
+                  {"channel", str_json(channels[ch])},
+                  {"modality", str_json(ch < 6 ? "camera" : "lidar")}});
+  const char* cat_names[] = {"human.pedestrian.adult", "movable_object.barrier", "movable_object.trafficcone",
+                             "vehicle.bicycle", "vehicle.bus.rigid", "vehicle.car", "vehicle.construction",
+                             "vehicle.motorcycle", "vehicle.trailer", "vehicle.truck"};
+  const int cat_index[] = {2, 9, 12, 14, 16, 17, 18, 21, 22, 23};  // nuScenes-lidarseg indices
+  for (int c = 0; c < 10; ++c)
+    t_cat.add({{"token", str_json(make_token(0, std::string("category:") + cat_names[c]))},
+               {"name", str_json(cat_names[c])},
+               {"description", str_json("synthetic")},
+               {"index", std::to_string(cat_index[c])}});
+  const char* vis_level[] = {"v0-40", "v40-60", "v60-80", "v80-100"};
+  for (int v = 0; v < 4; ++v)
+    t_vis.add({{"description", str_json(std::string("visibility of whole object is between ") + vis_level[v])},
+               {"token", str_json(std::to_string(v + 1))},
+               {"level", str_json(vis_level[v])}});
+
+  for (int s = 0; s < S; ++s) {
+    const World& w = worlds[size_t(s)];
+    std::string scene_tok = make_token(seed, "scene", s), log_tok = make_token(seed, "log", s);
+    t_log.add({{"token", str_json(log_tok)},
+               {"logfile", str_json(log_name(opt, s))},
+               {"vehicle", str_json("synth")},
+               {"date_captured", str_json("2018-08-01")},
+               {"location", str_json("synth-city")}});
+    char desc[160];
+    std::snprintf(desc, sizeof(desc), "synthetic world: seed %llu, %d lane(s) per direction, blocks %.0f x %.0f m",
+                  (unsigned long long)seed, w.roads.lanes, w.roads.bx, w.roads.by);
+    t_scene.add({{"token", str_json(scene_tok)},
+                 {"log_token", str_json(log_tok)},
+                 {"nbr_samples", std::to_string(N)},
+                 {"first_sample_token", str_json(sample_token(s, 0))},
+                 {"last_sample_token", str_json(sample_token(s, N - 1))},
+                 {"name", str_json(scene_name(s))},
+                 {"description", str_json(desc)}});
+    for (size_t ch = 0; ch < channels.size(); ++ch) {
+      Pose p = ch < 6 ? rig[ch].sensor2ego : lidar_to_ego();
+      std::string K = "[]";
+      if (ch < 6) {
+        const Camera& c = rig[ch];
+        K = "[" + vec_json({c.fx, 0, c.cx}) + ", " + vec_json({0, c.fy, c.cy}) + ", " + vec_json({0, 0, 1}) + "]";
+      }
+      t_cs.add({{"token", str_json(make_token(seed, "calibrated_sensor", s, int64_t(ch)))},
+                {"sensor_token", str_json(make_token(0, "sensor", int64_t(ch)))},
+                {"translation", vec_json({p.t.x, p.t.y, p.t.z})},
+                {"rotation", quat_json(p.R)},
+                {"camera_intrinsic", K}});
+    }
+    for (int k = 0; k < N; ++k) {
+      int64_t ts = key_frame_timestamp(s, k);
+      t_sample.add({{"token", str_json(sample_token(s, k))},
+                    {"timestamp", std::to_string(ts)},
+                    {"prev", str_json(k > 0 ? sample_token(s, k - 1) : "")},
+                    {"next", str_json(k + 1 < N ? sample_token(s, k + 1) : "")},
+                    {"scene_token", str_json(scene_tok)}});
+      const Pose& ep = poses[size_t(s) * N + k];
+      for (size_t ch = 0; ch < channels.size(); ++ch) {
+        std::string tok = sd_token(s, k, int(ch));
+        bool cam = ch < 6;
+        t_sd.add({{"token", str_json(tok)},
+                  {"sample_token", str_json(sample_token(s, k))},
+                  {"ego_pose_token", str_json(tok)},
+                  {"calibrated_sensor_token", str_json(make_token(seed, "calibrated_sensor", s, int64_t(ch)))},
+                  {"timestamp", std::to_string(ts)},
+                  {"fileformat", str_json(cam ? "jpg" : "pcd")},
+                  {"is_key_frame", "true"},
+                  {"height", std::to_string(cam ? opt.height : 0)},
+                  {"width", std::to_string(cam ? opt.width : 0)},
+                  {"filename", str_json(sensor_filename(opt, s, channels[ch], ts, cam ? ".jpg" : ".pcd.bin"))},
+                  {"prev", str_json(k > 0 ? sd_token(s, k - 1, int(ch)) : "")},
+                  {"next", str_json(k + 1 < N ? sd_token(s, k + 1, int(ch)) : "")}});
+        t_ego.add({{"token", str_json(tok)},
+                   {"timestamp", std::to_string(ts)},
+                   {"rotation", quat_json(ep.R)},
+                   {"translation", vec_json({ep.t.x, ep.t.y, ep.t.z})}});
+      }
+    }
+    // instances and their annotation chains
+    std::vector<std::vector<std::pair<int, SampleRender::Annotation>>> per_obj(w.objects.size());
+    for (int k = 0; k < N; ++k)
+      for (const auto& a : anns[size_t(s) * N + k]) per_obj[size_t(a.object)].push_back({k, a});
+    for (size_t i = 0; i < w.objects.size(); ++i) {
+      const auto& list = per_obj[i];
+      if (list.empty()) continue;
+      const Object& o = w.objects[i];
+      std::string inst = make_token(seed, "instance", s, int64_t(i));
+      auto ann_tok = [&](size_t n) { return make_token(seed, "sample_annotation", s, int64_t(i), list[n].first); };
+      t_inst.add({{"token", str_json(inst)},
+                  {"category_token", str_json(make_token(0, "category:" + o.category))},
+                  {"nbr_annotations", std::to_string(list.size())},
+                  {"first_annotation_token", str_json(ann_tok(0))},
+                  {"last_annotation_token", str_json(ann_tok(list.size() - 1))}});
+      for (size_t n = 0; n < list.size(); ++n) {
+        int k = list[n].first;
+        Pose2 p = w.object_pose(int(i), kKeyFrameDt * k);
+        double vf = list[n].second.visible_fraction;
+        int vis = vf < 0.4 ? 1 : (vf < 0.6 ? 2 : (vf < 0.8 ? 3 : 4));
+        t_ann.add({{"token", str_json(ann_tok(n))},
+                   {"sample_token", str_json(sample_token(s, k))},
+                   {"instance_token", str_json(inst)},
+                   {"visibility_token", str_json(std::to_string(vis))},
+                   {"attribute_tokens", "[]"},
+                   {"translation", vec_json({p.x, p.y, 0.5 * o.h})},
+                   {"size", vec_json({o.w, o.l, o.h})},
+                   {"rotation", quat_json(rot_z(p.yaw))},
+                   {"prev", str_json(n > 0 ? ann_tok(n - 1) : "")},
+                   {"next", str_json(n + 1 < list.size() ? ann_tok(n + 1) : "")},
+                   {"num_lidar_pts", std::to_string(list[n].second.num_lidar_pts)},
+                   {"num_radar_pts", "0"}});
+      }
+    }
+  }
+  fs::path dir = fs::path(opt.out) / opt.version;
+  write_bytes((dir / "sensor.json").string(), t_sensor.text());
+  write_bytes((dir / "calibrated_sensor.json").string(), t_cs.text());
+  write_bytes((dir / "log.json").string(), t_log.text());
+  write_bytes((dir / "scene.json").string(), t_scene.text());
+  write_bytes((dir / "sample.json").string(), t_sample.text());
+  write_bytes((dir / "sample_data.json").string(), t_sd.text());
+  write_bytes((dir / "ego_pose.json").string(), t_ego.text());
+  write_bytes((dir / "instance.json").string(), t_inst.text());
+  write_bytes((dir / "sample_annotation.json").string(), t_ann.text());
+  write_bytes((dir / "category.json").string(), t_cat.text());
+  write_bytes((dir / "visibility.json").string(), t_vis.text());
+  write_bytes((dir / "attribute.json").string(), "[]\n");
+  write_bytes((dir / "map.json").string(), "[]\n");
+  // splits/<name>.txt, one scene name a line (the loader's resolve_split format)
+  int nval = opt.val_scenes >= 0 ? std::min(opt.val_scenes, S) : (S == 1 ? 0 : (S + 3) / 4);
+  std::string train = "# synthetic train scenes (sparseworld synth --seed " + std::to_string(seed) + ")\n";
+  std::string val = "# synthetic val scenes (sparseworld synth --seed " + std::to_string(seed) + ")\n";
+  for (int s = 0; s < S; ++s) (s < S - nval ? train : val) += scene_name(s) + "\n";
+  write_bytes((fs::path(opt.out) / "splits" / "train.txt").string(), train);
+  write_bytes((fs::path(opt.out) / "splits" / "val.txt").string(), val);
+  SynthStats st;
+  st.samples = S * N;
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return st;
+}
+
+}  // namespace sw::synth

@@ -1,0 +1,66 @@
+// `sparseworld synth`: writes a synthetic dataset in the nuScenes v1.0 + Occ3D on-disk layout (docs/synth.md):
+//   <out>/v1.0-synth/*.json, <out>/samples/CAM_*/*.jpg, <out>/gts/<scene>/<sample_token>/labels.npz,
+//   optionally <out>/samples/LIDAR_TOP/*.pcd.bin, and <out>/splits/{train,val}.txt (scene names).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "synth/synth_occupancy.h"
+
+namespace sw::synth {
+
+struct SynthOptions {
+  std::string out = "data/synth";
+  std::string version = "v1.0-synth";  ///< name of the table folder
+  int scenes = 8;
+  int samples_per_scene = 40;
+  int width = 352, height = 198;
+  uint64_t seed = 1;
+  int threads = 0;  ///< 0 = hardware concurrency
+  int jpeg_quality = 90;
+  bool lidar_files = false;  ///< write samples/LIDAR_TOP/*.pcd.bin (float32 x 5 per point, lidar frame)
+  int lidar_azimuth_steps = 1024;
+  int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
+};
+
+/// Key-frame spacing (s) and the timestamp (µs) of key frame k of a scene.
+constexpr double kKeyFrameDt = 0.5;
+int64_t key_frame_timestamp(int scene, int k);
+
+/// Ego pose (ego -> world) of a world at time t: flat ground, yaw only.
+Pose ego_pose_at(const World& world, double t);
+
+/// Everything made for one key frame, in memory.
+struct SampleRender {
+  Pose ego2world;
+  std::vector<Camera> cams;
+  std::vector<CameraImage> images;  ///< cams order
+  std::vector<LidarPoint> lidar;
+  OccupancyGT gt;
+  struct Annotation {
+    int object;
+    int num_lidar_pts;
+    double visible_fraction;  ///< of 27 box sample points, seen by some camera
+  };
+  std::vector<Annotation> annotations;  ///< objects within 60 m seen by the lidar or a camera, in object order
+};
+
+SampleRender render_sample(const World& world, int k, const SynthOptions& opt);
+
+/// The world of scene `scene` (deterministic in opt.seed).
+World scene_world(const SynthOptions& opt, int scene);
+
+struct SynthStats {
+  int samples = 0;
+  double seconds = 0;
+};
+SynthStats generate(const SynthOptions& opt);
+
+/// 32-hex-character token of a record (deterministic hash of the seed, a kind and indices).
+std::string make_token(uint64_t seed, const std::string& kind, int64_t a = 0, int64_t b = 0, int64_t c = 0);
+
+/// A picture of one key frame for the docs: the 6 cameras (2 rows of 3) above a bird's-eye view of the GT.
+std::vector<uint8_t> sample_picture(const SampleRender& s, int* width, int* height);
+
+}  // namespace sw::synth

@@ -1,0 +1,194 @@
+#include "train/evaluator.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+#include "data/dataset.h"
+#include "data/npz.h"
+#include "data/nuscenes_tables.h"
+#include "eval/metric_tables.h"
+#include "eval/occ_metrics.h"
+#include "eval/plan_eval.h"
+#include "eval/voxelize.h"
+#include "train/progress.h"
+#include "train/tass.h"
+
+namespace sw {
+namespace fs = std::filesystem;
+
+namespace {
+
+/// mIoU / IoU of predicting one constant label everywhere, from the GT label histogram alone.
+std::pair<double, double> constant_prediction_scores(const std::vector<int64_t>& gt_hist, int64_t label) {
+  const int64_t free = static_cast<int64_t>(gt_hist.size()) - 1;
+  int64_t total = 0;
+  for (auto h : gt_hist) total += h;
+  double sum = 0;
+  int n = 0;
+  for (int64_t c = 0; c < free; ++c) {
+    const int64_t union_ = c == label ? total : gt_hist[c];
+    if (union_ == 0) continue;
+    sum += c == label ? static_cast<double>(gt_hist[c]) / union_ : 0.0;
+    ++n;
+  }
+  const double miou = n ? sum / n : std::nan("");
+  const int64_t occupied = total - gt_hist[free];
+  const double iou = label == free ? 0.0 : (total ? static_cast<double>(occupied) / total : std::nan(""));
+  return {miou, iou};
+}
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
+  const std::string split = opts.split.empty() ? cfg.data.val_split : opts.split;
+  const torch::Device device = model->parameters().front().device();
+  auto tables = std::make_shared<const NuScenesTables>(NuScenesTables::load(cfg.data.dataroot, cfg.data.version));
+  TemporalOptions temporal;
+  temporal.num_frames = static_cast<int>(cfg.model.num_frames);
+  temporal.num_future = static_cast<int>(cfg.model.num_future_frames());
+  OccDataset dataset(tables, cfg.data, temporal, split, /*train=*/false);
+  SW_CHECK(dataset.size() > 0, "evaluation split '", split, "' has no samples");
+  const int64_t n = opts.max_samples > 0 ? std::min<int64_t>(opts.max_samples, dataset.size()) : dataset.size();
+  const int64_t F = cfg.model.num_future_frames();
+  for (auto h : cfg.eval.horizons)
+    SW_CHECK(h <= F, "eval.horizons has offset ", h, " but the model forecasts only ", F, " frames");
+
+  // stamps at test time: recomputed from the checkpoint's TASS matrix (spec 7.3)
+  std::vector<int64_t> caps{cfg.model.num_query};
+  for (auto k : cfg.model.num_fu_query) caps.push_back(k);
+  TemporalScheduler sched(cfg.train.scheduling, caps);
+  sched.counts().copy_(model->num_stamps_all.to(torch::kCPU));
+  const auto stamps_vec = sched.assign();
+  const torch::Tensor stamps = stamps_tensor(stamps_vec, device);
+  const torch::Tensor current_rows = torch::nonzero(stamps == 0).reshape({-1});
+  const VoxelizeOptions vox = VoxelizeOptions::from_config(cfg.model, cfg.eval);
+
+  ForecastOccEvaluator ev(cfg.eval.horizons), copy_baseline(cfg.eval.horizons);
+  std::map<int64_t, std::vector<int64_t>> gt_hist;
+  for (auto h : cfg.eval.horizons) gt_hist[h].assign(kOccNumClasses, 0);
+  std::map<std::string, torch::Tensor> plan_preds;
+  model->eval();
+  torch::NoGradGuard ng;
+  Progress progress("eval " + split, n, 10, opts.progress);
+  for (int64_t i = 0; i < n; ++i) {
+    LoadedSample s = dataset.get(static_cast<size_t>(i), 0);
+    SW_CHECK(s.occ.defined(), "sample ", s.token, " has no Occ3D GT (data.occ_root)");
+    SparseWorldInputs in;
+    in.images = s.images.unsqueeze(0).to(device);
+    in.ego2img = s.ego2img.unsqueeze(0).to(device);
+    in.ego_state = s.ego_state.unsqueeze(0).to(device);
+    in.stamps = stamps;
+    in.temporal_mask = true;
+    in.forecast_steps = F;
+    auto out = model->forward(in);
+    std::map<int64_t, torch::Tensor> pred;
+    const auto& last_logits = out.layer_logits.back()[0];
+    const auto& last_points = out.layer_points.back()[0];
+    pred[0] = voxelize_occupancy(last_logits.index_select(0, current_rows), last_points.index_select(0, current_rows), vox).cpu();
+    for (int64_t k = 1; k <= F; ++k) {
+      if (std::find(cfg.eval.horizons.begin(), cfg.eval.horizons.end(), k) == cfg.eval.horizons.end() && !opts.save_predictions)
+        continue;
+      const auto& f = out.forecasts[k - 1];
+      pred[k] = voxelize_occupancy(f.logits[0], f.points[0], vox).cpu();
+    }
+    for (auto h : cfg.eval.horizons) {
+      auto gt = s.occ[h];
+      ev.add(h, gt, pred[h], {}, s.token);
+      copy_baseline.add(h, gt, pred[0], {}, s.token);
+      auto counts = torch::bincount(gt.reshape({-1}).to(torch::kLong), {}, kOccNumClasses);
+      auto* c = counts.data_ptr<int64_t>();
+      for (int64_t j = 0; j < kOccNumClasses; ++j) gt_hist[h][j] += c[j];
+    }
+    if (opts.save_predictions && !opts.out_dir.empty()) {
+      for (auto& [k, grid] : pred) {
+        const std::string dir = (fs::path(opts.out_dir) / "predictions" / std::to_string(k)).string();
+        fs::create_directories(dir);
+        auto g = grid.to(torch::kUInt8).contiguous();
+        NpyArray a;
+        a.descr = "|u1";
+        a.shape = {g.size(0), g.size(1), g.size(2)};
+        a.data.assign(g.data_ptr<uint8_t>(), g.data_ptr<uint8_t>() + g.numel());
+        write_npz(dir + "/" + s.token + ".npz", {{"semantics", a}});
+      }
+    }
+    plan_preds[s.token] = torch::cumsum(out.traj[0].cpu(), 0);
+    progress.update(i + 1, {});
+  }
+  progress.finish();
+
+  EvalSummary sum;
+  sum.num_samples = n;
+  for (auto h : cfg.eval.horizons) {
+    const std::string lab = horizon_label(h);
+    std::string key = lab;
+    key.erase(std::remove(key.begin(), key.end(), ' '), key.end());
+    sum.scalars["miou/" + key] = ev.at(h).miou();
+    sum.scalars["iou/" + key] = ev.at(h).geometric_iou();
+    sum.scalars["baseline_copy/miou/" + key] = copy_baseline.at(h).miou();
+    sum.scalars["baseline_copy/iou/" + key] = copy_baseline.at(h).geometric_iou();
+    auto [free_miou, free_iou] = constant_prediction_scores(gt_hist[h], kOccNumClasses - 1);
+    int64_t mode = 0;
+    for (int64_t c = 1; c < kOccNumClasses - 1; ++c)
+      if (gt_hist[h][c] > gt_hist[h][mode]) mode = c;
+    auto [mf_miou, mf_iou] = constant_prediction_scores(gt_hist[h], mode);
+    sum.scalars["baseline_all_free/miou/" + key] = free_miou;
+    sum.scalars["baseline_all_free/iou/" + key] = free_iou;
+    sum.scalars["baseline_most_frequent/miou/" + key] = mf_miou;
+    sum.scalars["baseline_most_frequent/iou/" + key] = mf_iou;
+  }
+  sum.scalars["miou/avg"] = ev.average_miou();
+  sum.scalars["iou/avg"] = ev.average_iou();
+
+  PlanningOptions popt;
+  std::vector<std::string> filter;
+  if (!cfg.eval.plan_filter_tokens.empty()) filter = read_token_list(cfg.eval.plan_filter_tokens);
+  PlanEvalReport plan = evaluate_planning(*tables, plan_preds, filter, popt);
+  for (const auto& h : plan.result.horizons) {
+    const std::string t = std::to_string(h.seconds) + "s";
+    sum.scalars["plan/l2_stp3/" + t] = h.l2_stp3;
+    sum.scalars["plan/l2_uniad/" + t] = h.l2_uniad;
+    sum.scalars["plan/col_stp3/" + t] = h.col_stp3;
+    sum.scalars["plan/col_uniad/" + t] = h.col_uniad;
+  }
+
+  if (!opts.out_dir.empty()) {
+    fs::create_directories(opts.out_dir);
+    ReportInfo info{occ_protocol(cfg.eval.mask), split + " (" + std::to_string(n) + " samples)", config_hash(cfg),
+                    opts.checkpoint_name};
+    std::ofstream(fs::path(opts.out_dir) / "forecast_table.md") << occ_table_markdown(ev, info);
+    std::ofstream(fs::path(opts.out_dir) / "forecast_table.csv") << occ_table_csv(ev, info);
+    ReportInfo pinfo = info;
+    pinfo.protocol = "planning: ST-P3 (average up to T) and UniAD (value at T); obstacles from nuScenes boxes";
+    std::ofstream(fs::path(opts.out_dir) / "planning_table.md") << plan_table_markdown(plan.result, pinfo);
+    std::ofstream(fs::path(opts.out_dir) / "planning_table.csv") << plan_table_csv(plan.result, pinfo);
+    sum.metrics_json_path = (fs::path(opts.out_dir) / "metrics.json").string();
+    std::ofstream js(sum.metrics_json_path);
+    js << "{\n  \"protocol\": \"" << info.protocol << "\",\n  \"split\": \"" << split << "\",\n  \"num_samples\": " << n
+       << ",\n  \"config_hash\": \"" << info.config_hash << "\",\n  \"checkpoint\": \"" << opts.checkpoint_name
+       << "\",\n  \"metrics\": {";
+    bool first = true;
+    for (const auto& [k, v] : sum.scalars) {
+      js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(v);
+      first = false;
+    }
+    js << "\n  },\n  \"planning\": " << plan_result_json(plan) << "\n}\n";
+  }
+  spdlog::info("eval: {} samples of '{}': mIoU 0s {:.2f}, IoU 0s {:.2f}, mIoU avg {:.2f}", n, split,
+               100 * sum.scalars["miou/0s"], 100 * sum.scalars["iou/0s"], 100 * sum.scalars["miou/avg"]);
+  return sum;
+}
+
+}  // namespace sw

@@ -1,0 +1,32 @@
+// Evaluation of a model on a split (the `eval` command and the trainer's evaluation hook): runs the model
+// with the test settings (all F forecast steps, temporal mask, stamps from the checkpoint's TASS matrix),
+// voxelises the current and forecast outputs (model-spec 9), scores them against each frame's own Occ3D grid
+// (data-eval-spec 5.2) next to trivial baselines, and scores the planned trajectories (5.4).
+#pragma once
+#include <map>
+#include <string>
+
+#include "core/config.h"
+#include "models/sparse_world.h"
+
+namespace sw {
+
+struct EvalRunOptions {
+  std::string split;                 ///< "" = data.val_split
+  std::string out_dir;               ///< metrics.json, forecast_table.{md,csv}, planning_table.{md,csv}
+  std::string checkpoint_name;       ///< printed on every table
+  bool save_predictions = false;     ///< <out_dir>/predictions/<offset>/<token>.npz (Occ3D format)
+  int64_t max_samples = 0;           ///< 0 = all
+  bool progress = true;
+};
+
+struct EvalSummary {
+  int64_t num_samples = 0;
+  std::map<std::string, double> scalars;  ///< e.g. "miou/0s", "iou/1s", "miou/avg", "baseline_copy/miou/1s", "plan/l2_stp3/1s"
+  std::string metrics_json_path;
+};
+
+/// Evaluate `model` (already on its device, weights loaded) for `cfg`.
+EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts);
+
+}  // namespace sw

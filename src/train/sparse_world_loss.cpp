@@ -1,0 +1,144 @@
+#include "train/sparse_world_loss.h"
+
+#include "core/error.h"
+#include "losses/forecast_mask.h"
+#include "losses/point_set_loss.h"
+#include "losses/trajectory_loss.h"
+
+namespace sw {
+
+BatchGt build_batch_gt(const SampleBatch& batch, const torch::Device& device) {
+  SW_CHECK(batch.occ.defined(), "training needs Occ3D GT: the batch has no occupancy grids (is data.occ_root right?)");
+  BatchGt gt;
+  const int64_t B = batch.occ.size(0), F1 = batch.occ.size(1);
+  auto to = [&](OccPoints p) {
+    p.points = p.points.to(device);
+    p.labels = p.labels.to(device);
+    if (p.stamps.defined()) p.stamps = p.stamps.to(device);
+    return p;
+  };
+  for (int64_t b = 0; b < B; ++b) {
+    gt.stacked.push_back(to(stacked_gt(batch.occ[b], batch.fut2cur[b], /*temporal_filter=*/true)));
+    std::vector<OccPoints> frames;
+    for (int64_t t = 0; t < F1; ++t) frames.push_back(to(occ_points(batch.occ[b][t])));
+    gt.frames.push_back(std::move(frames));
+  }
+  return gt;
+}
+
+torch::Tensor denormalize_points(const torch::Tensor& p, const std::vector<double>& r) {
+  auto lo = torch::tensor({r[0], r[1], r[2]}, p.options());
+  auto ext = torch::tensor({r[3] - r[0], r[4] - r[1], r[5] - r[2]}, p.options());
+  return p * ext + lo;
+}
+
+namespace {
+
+/// Per-sample point sets of a (B, Q, R, 3)/(B, Q, R, C) output against one GT set per sample.
+std::vector<PointSetSample> make_sets(const torch::Tensor& points_m, const torch::Tensor& logits,
+                                      const std::vector<const OccPoints*>& gts, const torch::Tensor& mask = {}) {
+  std::vector<PointSetSample> sets;
+  const int64_t B = points_m.size(0);
+  for (int64_t b = 0; b < B; ++b) {
+    PointSetSample s;
+    s.pred_points = points_m[b].reshape({-1, 3});
+    if (logits.defined()) s.pred_logits = logits[b].reshape({-1, logits.size(-1)});
+    s.gt_points = gts[b]->points;
+    s.gt_labels = gts[b]->labels;
+    if (mask.defined()) s.pred_mask = mask[b].reshape({-1});
+    sets.push_back(std::move(s));
+  }
+  return sets;
+}
+
+/// TASS statistics (spec 7.1) from a matching of all N queries (query-major, R points each) to the stacked GT.
+void accumulate_stats(TemporalScheduler* sched, const PointSetLossResult& r, const BatchGt& gt) {
+  if (!sched) return;
+  for (size_t b = 0; b < r.pred_to_gt.size(); ++b) {
+    const auto& g = gt.stacked[b];
+    if (g.points.size(0) == 0) continue;
+    sched->accumulate(r.pred_to_gt[b].cpu(), g.labels.cpu(), g.stamps.cpu());
+  }
+}
+
+}  // namespace
+
+LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& batch, const BatchGt& gt,
+                            const torch::Tensor& stamps, const TrainPhase& phase, const ModelConfig& model,
+                            const PointSetLossOptions& loss_opts, double traj_weight, TemporalScheduler* scheduler) {
+  LossTerms L;
+  const auto& r = model.pc_range;
+  const int64_t B = out.init_points.size(0);
+  std::vector<const OccPoints*> stacked, current;
+  for (int64_t b = 0; b < B; ++b) {
+    stacked.push_back(&gt.stacked[b]);
+    current.push_back(&gt.frames[b][0]);
+  }
+
+  // init points vs the filtered stacked GT (always, spec 6.2); they update M in both phases (7.1)
+  {
+    auto res = point_set_loss(make_sets(denormalize_points(out.init_points, r), {}, stacked), loss_opts);
+    L.terms["init.loss_pts"] = res.loss_pts;
+    accumulate_stats(scheduler, res, gt);
+  }
+
+  const int64_t layers = static_cast<int64_t>(out.layer_points.size());
+  torch::Tensor current_rows = torch::nonzero(stamps.to(torch::kCPU) == 0).reshape({-1}).to(out.init_points.device());
+  for (int64_t l = 0; l < layers; ++l) {
+    const auto pts = denormalize_points(out.layer_points[l], r);
+    const auto& logits = out.layer_logits[l];
+    if (phase.pretrain) {
+      auto res = point_set_loss(make_sets(pts, logits, stacked), loss_opts);
+      L.terms["d" + std::to_string(l) + ".loss_cls"] = res.loss_cls;
+      L.terms["d" + std::to_string(l) + ".loss_pts"] = res.loss_pts;
+      if (l < phase.stats_decoder_layers) accumulate_stats(scheduler, res, gt);
+    } else {
+      if (l < phase.stats_decoder_layers) {
+        // [QUIRK] the layer-0 stacked loss is computed for the statistics only (its value is overwritten)
+        torch::NoGradGuard ng;
+        auto res = point_set_loss(make_sets(pts.detach(), logits.detach(), stacked), loss_opts);
+        accumulate_stats(scheduler, res, gt);
+      }
+      auto cur_pts = pts.index_select(1, current_rows);
+      auto cur_logits = logits.index_select(1, current_rows);
+      auto res = point_set_loss(make_sets(cur_pts, cur_logits, current), loss_opts);
+      L.terms["d" + std::to_string(l) + ".loss_cls"] = res.loss_cls;
+      L.terms["d" + std::to_string(l) + ".loss_pts"] = res.loss_pts;
+    }
+  }
+
+  // forecasts (spec 6.5): step k vs the Occ3D grid of frame k, masked by the validity mask
+  const auto lidar2ego = torch::inverse(batch.ego2lidar.to(out.init_points.device()));
+  const auto traj_gt = batch.traj.to(out.init_points.device());
+  for (size_t k = 0; k < out.forecasts.size(); ++k) {
+    const auto& f = out.forecasts[k];
+    const int64_t step = static_cast<int64_t>(k) + 1;
+    std::vector<const OccPoints*> frame;
+    for (int64_t b = 0; b < B; ++b) frame.push_back(&gt.frames[b][step]);
+    auto pts = denormalize_points(f.points, r);
+    auto mask = forecast_validity_mask(pts.detach(), lidar2ego, traj_gt.select(1, step - 1));
+    auto res = point_set_loss(make_sets(pts, f.logits, frame, mask), loss_opts);
+    L.terms["fu" + std::to_string(step) + ".loss_cls"] = res.loss_cls * phase.forecast_loss_weight;
+    L.terms["fu" + std::to_string(step) + ".loss_pts"] = res.loss_pts * phase.forecast_loss_weight;
+  }
+
+  // planning (spec 6.6): steps 1..K' where the loop produced them, plus the extra curriculum step
+  const int64_t K = out.traj.size(1);
+  const int64_t kt = std::min<int64_t>(phase.traj_steps, K);
+  if (kt > 0) {
+    auto per_step = trajectory_losses(out.traj.narrow(1, 0, kt), traj_gt.narrow(1, 0, kt), traj_weight);
+    for (int64_t k = 0; k < kt; ++k) L.terms["loss_traj_" + std::to_string(k + 1)] = per_step[k];
+  }
+  if (out.traj_extra.defined() && K < traj_gt.size(1))
+    L.terms["loss_traj_extra"] = trajectory_loss(out.traj_extra, traj_gt.select(1, K), traj_weight);
+
+  torch::Tensor total;
+  for (auto& [name, t] : L.terms) {
+    if (!t.defined()) continue;
+    total = total.defined() ? total + t : t;
+  }
+  L.total = total;
+  return L;
+}
+
+}  // namespace sw

@@ -1,0 +1,47 @@
+// The training objective of SparseWorld (model-spec 6.2-6.7): which point sets are supervised against
+// which GT in each phase, the statistics update of TASS (7.1), and the per-term bookkeeping.
+//
+// Loss names (stable, logged as train/loss/<name>): init.loss_pts, d<l>.loss_cls, d<l>.loss_pts (decoder
+// layer l), fu<k>.loss_cls, fu<k>.loss_pts (forecast step k = 1..K), loss_traj_<k> (planning step k) and
+// loss_traj_extra (the [QUIRK] extra step of the curriculum).
+#pragma once
+#include <torch/torch.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "data/occ_gt.h"
+#include "data/sample.h"
+#include "losses/loss_options.h"
+#include "models/model_config.h"
+#include "models/sparse_world.h"
+#include "train/tass.h"
+
+namespace sw {
+
+/// GT point sets of one batch, on CPU or the training device.
+struct BatchGt {
+  std::vector<OccPoints> stacked;              ///< per sample: filtered stacked GT (current ego frame, stamps)
+  std::vector<std::vector<OccPoints>> frames;  ///< per sample: F+1 single-frame GT point sets (own ego frames)
+};
+
+/// From batch.occ (B, F+1, 200, 200, 16) uint8 and batch.fut2cur (B, F, 4, 4); moved to `device`.
+BatchGt build_batch_gt(const SampleBatch& batch, const torch::Device& device);
+
+struct LossTerms {
+  std::map<std::string, torch::Tensor> terms;  ///< every named scalar term (already weighted)
+  torch::Tensor total;                         ///< their sum
+};
+
+/// Normalised points (..., 3) -> metres with pc_range [xmin, ymin, zmin, xmax, ymax, zmax].
+torch::Tensor denormalize_points(const torch::Tensor& p, const std::vector<double>& pc_range);
+
+/// All terms for one forward output. `stamps` (N,) int64 are the stamps the forward used; `scheduler`
+/// (may be null) receives the TASS statistics of init points + the first phase.stats_decoder_layers layers.
+LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& batch, const BatchGt& gt,
+                            const torch::Tensor& stamps, const TrainPhase& phase, const ModelConfig& model,
+                            const PointSetLossOptions& loss_opts, double traj_weight,
+                            TemporalScheduler* scheduler);
+
+}  // namespace sw

@@ -1,0 +1,198 @@
+// Image pipeline: JPEG decoders agree, Pillow-exact BICUBIC resize (against Debian's python3-pil when
+// present), crop/flip semantics, augmentation draws and the IDA matrix, normalisation.
+#include <cstdio>
+
+#include "core/error.h"
+#include "data/image.h"
+#include "test_util.h"
+
+using namespace sw;
+using sw::test::TempDir;
+
+namespace {
+
+std::string front_image(const std::string& shared) {
+  return shared +
+         "/realdata/nuScenes-Minimal-Visualization/data/samples/CAM_FRONT/"
+         "n015-2018-10-08-15-36-50+0800__CAM_FRONT__1538984233512470.jpg";
+}
+
+bool have_pil() {
+  static int ok = -1;
+  if (ok < 0) ok = sw::test::run(std::string(SW_PYTHON) + " -c 'import PIL.Image'").code == 0;
+  return ok == 1;
+}
+
+/// Resize raw HxWx3 bytes with Pillow's Image.resize(size, BICUBIC) (default filter) and read the result back.
+std::string pil_resize(const TempDir& d, const ImageU8& img, int w, int h) {
+  std::string in = d / "in.raw", out = d / "out.raw";
+  sw::test::write_file(in, std::string(img.data.begin(), img.data.end()));
+  std::string cmd = std::string(SW_PYTHON) + " -c \"from PIL import Image; im = Image.frombytes('RGB', (" +
+                    std::to_string(img.width) + ", " + std::to_string(img.height) + "), open('" + in +
+                    "', 'rb').read()); open('" + out + "', 'wb').write(im.resize((" + std::to_string(w) + ", " +
+                    std::to_string(h) + "), Image.BICUBIC).tobytes())\"";
+  auto r = sw::test::run(cmd);
+  EXPECT_EQ(r.code, 0) << r.output;
+  return sw::test::read_file(out);
+}
+
+ImageU8 pattern(int w, int h) {
+  ImageU8 img;
+  img.width = w;
+  img.height = h;
+  img.data.resize(static_cast<size_t>(w) * h * 3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c) img.at(y, x, c) = static_cast<uint8_t>(((x * 37) ^ (y * 91) ^ (c * 53)) & 255);
+  return img;
+}
+
+}  // namespace
+
+TEST(Image, DecodersAgreeOnRealJpeg) {
+  SW_REQUIRE_REALDATA(shared);
+  std::string bytes = sw::test::read_file(front_image(shared));
+  ImageU8 a = decode_jpeg_libjpeg(bytes, "front.jpg");
+  EXPECT_EQ(a.width, 1600);
+  EXPECT_EQ(a.height, 900);
+#ifdef SW_HAVE_OPENCV
+  ImageU8 b = decode_jpeg_opencv(bytes, "front.jpg");
+  ASSERT_EQ(b.data.size(), a.data.size());
+  EXPECT_TRUE(a.data == b.data) << "libjpeg and OpenCV decodes differ";
+#endif
+  ImageU8 c = read_jpeg(front_image(shared));
+  EXPECT_TRUE(c.data == a.data);
+}
+
+TEST(Image, CorruptJpegIsDataError) {
+  SW_REQUIRE_REALDATA(shared);
+  std::string bytes = sw::test::read_file(front_image(shared));
+  try {
+    decode_jpeg_libjpeg(bytes.substr(0, bytes.size() / 3), "cut.jpg");
+    FAIL() << "truncated JPEG accepted";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("cut.jpg: cannot decode JPEG"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(decode_jpeg_libjpeg("not a jpeg at all", "x.jpg"), DataError);
+  EXPECT_THROW(read_jpeg("/nonexistent/a.jpg"), DataError);
+}
+
+TEST(Image, ResizeMatchesPillowOnRealImage) {
+  SW_REQUIRE_REALDATA(shared);
+  if (!have_pil()) GTEST_SKIP() << "python3-pil absent";
+  TempDir d;
+  ImageU8 img = read_jpeg(front_image(shared));
+  // test scale 0.44 and the two ends of the training range
+  for (auto wh : {std::pair<int, int>{704, 396}, {608, 342}, {880, 495}}) {
+    ImageU8 r = resize_bicubic_pillow(img, wh.first, wh.second);
+    std::string ref = pil_resize(d, img, wh.first, wh.second);
+    ASSERT_EQ(ref.size(), r.data.size());
+    size_t diff = 0;
+    for (size_t i = 0; i < ref.size(); ++i) diff += static_cast<uint8_t>(ref[i]) != r.data[i];
+    EXPECT_EQ(diff, 0u) << wh.first << "x" << wh.second << ": " << diff << " bytes differ from Pillow";
+  }
+}
+
+TEST(Image, ResizeMatchesPillowUpscaleAndOneAxis) {
+  if (!have_pil()) GTEST_SKIP() << "python3-pil absent";
+  TempDir d;
+  ImageU8 img = pattern(37, 23);
+  for (auto wh : {std::pair<int, int>{100, 61}, {37, 50}, {15, 23}, {5, 3}}) {
+    ImageU8 r = resize_bicubic_pillow(img, wh.first, wh.second);
+    std::string ref = pil_resize(d, img, wh.first, wh.second);
+    ASSERT_EQ(ref.size(), r.data.size());
+    EXPECT_TRUE(std::equal(ref.begin(), ref.end(), r.data.begin(),
+                           [](char a, uint8_t b) { return static_cast<uint8_t>(a) == b; }))
+        << wh.first << "x" << wh.second;
+  }
+}
+
+TEST(Image, ResizeOfConstantImageIsConstant) {
+  ImageU8 img;
+  img.width = 40;
+  img.height = 30;
+  img.data.assign(40 * 30 * 3, 200);
+  ImageU8 r = resize_bicubic_pillow(img, 17, 11);
+  for (uint8_t v : r.data) EXPECT_EQ(v, 200);
+}
+
+TEST(Image, CropFlipAndIda) {
+  ImageU8 img = pattern(10, 6);
+  ImageU8 c = crop_zero_fill(img, 7, 4, 5, 3);  // runs past the right and bottom edges
+  EXPECT_EQ(c.at(0, 0, 1), img.at(4, 7, 1));
+  EXPECT_EQ(c.at(1, 2, 0), img.at(5, 9, 0));
+  EXPECT_EQ(c.at(0, 3, 0), 0);  // x = 10 is outside
+  EXPECT_EQ(c.at(2, 0, 2), 0);  // y = 6 is outside
+  ImageU8 f = img;
+  flip_horizontal(f);
+  EXPECT_EQ(f.at(2, 0, 0), img.at(2, 9, 0));
+  EXPECT_EQ(f.at(2, 9, 2), img.at(2, 0, 2));
+
+  ImageAug t = test_augmentation(900, 1600, 256, 704);
+  EXPECT_DOUBLE_EQ(t.resize, 0.44);
+  EXPECT_EQ(t.resize_w, 704);
+  EXPECT_EQ(t.resize_h, 396);
+  EXPECT_EQ(t.crop_x, 0);
+  EXPECT_EQ(t.crop_y, 140);
+  Eigen::Vector4d p = t.ida() * Eigen::Vector4d(800 * 5.0, 450 * 5.0, 5.0, 1.0);  // (u d, v d, d, 1)
+  EXPECT_NEAR(p.x() / p.z(), 352.0, 1e-9);
+  EXPECT_NEAR(p.y() / p.z(), 58.0, 1e-9);
+  ImageAug fl = t;
+  fl.flip = true;
+  Eigen::Vector4d q = fl.ida() * Eigen::Vector4d(100 * 2.0, 450 * 2.0, 2.0, 1.0);
+  EXPECT_NEAR(q.x() / q.z(), 704 - 44.0, 1e-9);  // u' = W - u, not W - 1 - u
+  EXPECT_NEAR(q.y() / q.z(), 58.0, 1e-9);
+  // tiny config sizes
+  ImageAug tiny = test_augmentation(198, 352, 96, 256);
+  EXPECT_EQ(tiny.resize_w, 256);
+  EXPECT_EQ(tiny.resize_h, 144);
+  EXPECT_EQ(tiny.crop_y, 48);
+}
+
+TEST(Image, TrainAugmentationDraws) {
+  std::mt19937_64 a(5), b(5);
+  int flips = 0;
+  for (int i = 0; i < 400; ++i) {
+    ImageAug x = train_augmentation(900, 1600, 256, 704, 0.38, 0.55, true, a);
+    ImageAug y = train_augmentation(900, 1600, 256, 704, 0.38, 0.55, true, b);
+    EXPECT_EQ(x.resize, y.resize);  // deterministic per seed
+    EXPECT_GE(x.resize, 0.38);
+    EXPECT_LT(x.resize, 0.55);
+    EXPECT_EQ(x.resize_w, static_cast<int>(1600 * x.resize));
+    EXPECT_EQ(x.crop_y, x.resize_h - 256);
+    EXPECT_GE(x.crop_x, 0);
+    EXPECT_LE(x.crop_x, std::max(0, x.resize_w - 704));
+    flips += x.flip;
+  }
+  EXPECT_GT(flips, 150);
+  EXPECT_LT(flips, 250);
+  std::mt19937_64 c(1);
+  EXPECT_FALSE(train_augmentation(900, 1600, 256, 704, 0.38, 0.55, false, c).flip);
+}
+
+TEST(Image, ApplyAndNormalize) {
+  ImageU8 img;
+  img.width = 160;
+  img.height = 90;
+  img.data.resize(160 * 90 * 3);
+  for (size_t i = 0; i < img.data.size(); i += 3) {
+    img.data[i] = 10;       // B
+    img.data[i + 1] = 120;  // G
+    img.data[i + 2] = 240;  // R
+  }
+  ImageAug aug = test_augmentation(90, 160, 32, 64);  // r = 0.4 -> 64 x 36, crop rows 4..36
+  ImageU8 out = apply_augmentation(img, aug);
+  EXPECT_EQ(out.width, 64);
+  EXPECT_EQ(out.height, 32);
+  torch::Tensor t = normalize_image(out);
+  EXPECT_EQ(t.sizes(), (std::vector<int64_t>{3, 32, 64}));
+  EXPECT_NEAR(t[0][5][5].item<float>(), (240 - 123.675f) / 58.395f, 1e-6);  // channel 0 is R
+  EXPECT_NEAR(t[1][5][5].item<float>(), (120 - 116.28f) / 57.12f, 1e-6);
+  EXPECT_NEAR(t[2][5][5].item<float>(), (10 - 103.53f) / 57.375f, 1e-6);
+  // a crop past the right edge (r < 0.44 in training) is zero-filled before normalisation
+  ImageAug wide = aug;
+  wide.crop_x = 10;
+  ImageU8 z = apply_augmentation(img, wide);
+  EXPECT_EQ(z.at(0, 63, 0), 0);
+  EXPECT_EQ(z.at(0, 53, 2), 240);
+}

@@ -1,0 +1,123 @@
+// End-to-end training on a tiny synthetic dataset: exact resume, learning signal, evaluation outputs.
+#include "train/trainer.h"
+
+#include <torch/torch.h>
+
+#include "core/config.h"
+#include "synth/synth_generator.h"
+#include "test_util.h"
+#include "train/checkpoint.h"
+#include "train/evaluator.h"
+
+namespace sw {
+namespace {
+
+/// One tiny dataset for the whole binary (2 scenes x 14 key frames = 2 training samples per scene).
+const std::string& tiny_dataset() {
+  static test::TempDir dir;
+  static std::string root = [] {
+    synth::SynthOptions o;
+    o.out = dir / "synth";
+    o.scenes = 2;
+    o.samples_per_scene = 14;
+    o.width = 96;
+    o.height = 54;
+    o.seed = 5;
+    o.threads = 2;
+    o.val_scenes = 1;
+    synth::generate(o);
+    return o.out;
+  }();
+  return root;
+}
+
+Config tiny_config(const std::string& work_dir) {
+  const std::string root = tiny_dataset();
+  return load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
+                     {"work_dir=" + work_dir, "data.dataroot=" + root, "data.train_split=all", "data.val_split=all",
+                      "data.source_size=[54,96]", "data.input_size=[32,64]", "data.num_workers=0",
+                      "model.num_query=16", "model.num_fu_query=[4,4,4,4,4,4]", "model.num_layers=2",
+                      "model.num_refines=[1,4]", "model.embed_dims=32", "model.backbone.fpn_channels=32",
+                      "model.num_heads=2", "model.ffn_dims=32", "train.epochs=3", "train.finetune_epoch=1",
+                      "train.warmup_iters=2", "train.log_interval=1"});
+}
+
+std::map<std::string, torch::Tensor> final_params(const std::string& ckpt, const Config& cfg) {
+  SparseWorld m(cfg.model, cfg.data.input_size[0], cfg.data.input_size[1]);
+  CheckpointReader r(ckpt);
+  r.load_module("model/", *m);
+  std::map<std::string, torch::Tensor> out;
+  for (auto& p : m->named_parameters()) out[p.key()] = p.value().clone();
+  out["num_stamps_all"] = m->num_stamps_all.clone();
+  return out;
+}
+
+TEST(Trainer, ResumeIsBitExact) {
+  test::TempDir a, b;
+  TrainOptions o;
+  o.progress = false;
+  // run A: the whole schedule (3 epochs x 4 samples = 12 steps, pretrain + finetune) in one go
+  Config ca = tiny_config(a / "run");
+  auto ra = train(ca, o);
+  ASSERT_EQ(ra.global_step, 12);
+  // run B: stop after 5 steps (mid-epoch), then resume to the end
+  Config cb = tiny_config(b / "run");
+  o.max_steps = 5;
+  auto rb1 = train(cb, o);
+  ASSERT_EQ(rb1.global_step, 5);
+  o.max_steps = 0;
+  o.resume = "auto";
+  auto rb2 = train(cb, o);
+  ASSERT_EQ(rb2.global_step, 12);
+  auto pa = final_params(ra.last_checkpoint, ca), pb = final_params(rb2.last_checkpoint, cb);
+  ASSERT_EQ(pa.size(), pb.size());
+  for (auto& [k, v] : pa) EXPECT_TRUE(torch::equal(v, pb.at(k))) << k << " differs after resume";
+}
+
+TEST(Trainer, RefusesChangedConfigOnResume) {
+  test::TempDir a;
+  TrainOptions o;
+  o.progress = false;
+  o.max_steps = 1;
+  Config c = tiny_config(a / "run");
+  train(c, o);
+  Config changed = c;
+  changed.train.lr = 0.5;
+  o.resume = "auto";
+  try {
+    train(changed, o);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("train.lr"), std::string::npos) << e.what();
+  }
+  o.allow_config_change = true;
+  EXPECT_NO_THROW(train(changed, o));
+}
+
+TEST(Trainer, WritesLogsAndEvaluates) {
+  test::TempDir a;
+  TrainOptions o;
+  o.progress = false;
+  Config c = tiny_config(a / "run");
+  c.train.epochs = 2;
+  auto r = train(c, o);
+  EXPECT_TRUE(test::fs::exists(a / "run/config.yaml"));
+  EXPECT_TRUE(test::fs::exists(a / "run/log.txt"));
+  EXPECT_TRUE(test::fs::exists(a / "run/metrics.jsonl"));
+  EXPECT_NE(test::read_file(a / "run/metrics.jsonl").find("train/loss/init.loss_pts"), std::string::npos);
+  SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
+  CheckpointReader(r.last_checkpoint).load_module("model/", *m);
+  EvalRunOptions eo;
+  eo.out_dir = a / "eval";
+  eo.progress = false;
+  auto s = evaluate_model(m, c, eo);
+  EXPECT_EQ(s.num_samples, 4);
+  EXPECT_TRUE(test::fs::exists(a / "eval/metrics.json"));
+  EXPECT_TRUE(test::fs::exists(a / "eval/forecast_table.md"));
+  EXPECT_GE(s.scalars.at("iou/0s"), 0.0);
+  EXPECT_LE(s.scalars.at("iou/0s"), 1.0);
+  EXPECT_EQ(s.scalars.at("baseline_all_free/iou/0s"), 0.0);
+}
+
+}  // namespace
+}  // namespace sw
