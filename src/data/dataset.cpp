@@ -6,6 +6,8 @@
 #include <cstring>
 #include <set>
 
+#include <spdlog/spdlog.h>
+
 #include "core/error.h"
 #include "data/index_cache.h"
 #include "data/npz.h"
@@ -24,15 +26,18 @@ std::vector<int32_t> resolve_split(const NuScenesTables& t, const std::string& s
   std::string file = split;
   static const std::set<std::string> official = {"train", "val", "test", "mini_train", "mini_val"};
   if (official.count(split)) {
+    // a dataset may bring its own lists (the synthetic world does); else the official nuScenes lists that
+    // ship with the project (configs/splits/, from nuscenes-devkit utils/splits.py)
     file = (fs::path(t.dataroot) / "splits" / (split + ".txt")).string();
+    if (!fs::exists(file)) file = (fs::path(SW_SOURCE_DIR) / "configs" / "splits" / (split + ".txt")).string();
     if (!fs::exists(file))
-      SW_THROW(ConfigError, "split '", split, "': ", file,
-               " not found. Write the official scene list there, one name a line, e.g. with nuscenes-devkit: "
-               "python -c \"from nuscenes.utils.splits import create_splits_scenes as c; "
-               "print('\\n'.join(c()['", split, "']))\" > ", file, "  (or use data.*_split = all or a file)");
+      SW_THROW(ConfigError, "split '", split, "': neither ", t.dataroot, "/splits/", split, ".txt nor ", file,
+               " exists (use data.*_split = all or a scene-list file)");
   } else if (!fs::exists(file)) {
     SW_THROW(ConfigError, "split '", split, "': not 'all', an official split name or an existing scene-list file");
   }
+  const bool shipped_list = official.count(split) && file.rfind(std::string(SW_SOURCE_DIR), 0) == 0;
+  size_t absent = 0;
   std::ifstream f(file);
   std::vector<int32_t> out;
   std::string line;
@@ -44,10 +49,21 @@ std::vector<int32_t> resolve_split(const NuScenesTables& t, const std::string& s
     auto e = line.find_last_not_of(" \t\r");
     std::string name = line.substr(b, e - b + 1);
     int32_t s = t.find_scene_by_name(name);
+    if (s < 0 && shipped_list) {
+      ++absent;  // an official list on a partial dataset (an extract, a partial download)
+      continue;
+    }
     if (s < 0)
       SW_THROW(DataError, file, ": line ", lineno, ": scene '", name, "' is not in ", t.dataroot, "/", t.version,
                "/scene.json");
     out.push_back(s);
+  }
+  if (absent > 0) {
+    if (out.empty())
+      SW_THROW(DataError, "split '", split, "' (", file, "): none of its ", absent, " scenes is in ", t.dataroot, "/",
+               t.version);
+    spdlog::warn("split '{}': {} of its {} scenes are not in {}/{}; using the {} present", split, absent,
+                 absent + out.size(), t.dataroot, t.version, out.size());
   }
   return out;
 }

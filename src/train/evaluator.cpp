@@ -55,7 +55,7 @@ std::string json_number(double v) {
 EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
   const std::string split = opts.split.empty() ? cfg.data.val_split : opts.split;
   const torch::Device device = model->parameters().front().device();
-  auto tables = std::make_shared<const NuScenesTables>(NuScenesTables::load(cfg.data.dataroot, cfg.data.version));
+  auto tables = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
   TemporalOptions temporal;
   temporal.num_frames = static_cast<int>(cfg.model.num_frames);
   temporal.num_future = static_cast<int>(cfg.model.num_future_frames());

@@ -138,7 +138,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
                env.world_size, collective->backend(), config_hash(cfg));
 
   // ---- data ---------------------------------------------------------------------------------------
-  auto tables = std::make_shared<const NuScenesTables>(NuScenesTables::load(cfg.data.dataroot, cfg.data.version));
+  auto tables = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
   TemporalOptions temporal;
   temporal.num_frames = static_cast<int>(cfg.model.num_frames);
   temporal.num_future = static_cast<int>(cfg.model.num_future_frames());

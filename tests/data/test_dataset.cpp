@@ -1,5 +1,7 @@
 // Whole-sample loading and collation: GT on the hand-made tables, images on the real scene-0916 frames.
 #include <chrono>
+#include <fstream>
+#include <set>
 
 #include "core/error.h"
 #include "data/dataset.h"
@@ -123,3 +125,41 @@ TEST(Dataset, RealImagesScene0916) {
   EXPECT_GE(a.aug.resize, 0.38);
   EXPECT_LT(a.aug.resize, 0.55);
 }
+
+namespace sw {
+namespace {
+
+TEST(Dataset, OfficialSplitsShipWithTheProject) {
+  SW_REQUIRE_REALDATA(shared);
+  const std::string root = shared + "/realdata/nuScenes-Minimal-Visualization/data";
+  auto t = NuScenesTables::load(root, "v1.0-mini-extract");
+  // the extract holds scene-0916 (official val) and scene-0523 (official val too); train has neither
+  auto val = resolve_split(t, "val");
+  ASSERT_EQ(val.size(), 2u);
+  std::set<std::string> names;
+  for (auto s : val) names.insert(t.scenes[s].name);
+  EXPECT_TRUE(names.count("scene-0916"));
+  EXPECT_TRUE(names.count("scene-0523"));
+  auto mini_val = resolve_split(t, "mini_val");  // scene-0103 absent, scene-0916 present
+  ASSERT_EQ(mini_val.size(), 1u);
+  EXPECT_EQ(t.scenes[mini_val[0]].name, "scene-0916");
+  EXPECT_THROW(resolve_split(t, "train"), DataError);  // none of the 700 train scenes is in the extract
+}
+
+TEST(Dataset, ShippedSplitListsHaveTheOfficialSizes) {
+  auto count = [](const std::string& name) {
+    std::ifstream f(std::string(SW_SOURCE_DIR) + "/configs/splits/" + name + ".txt");
+    std::string line;
+    size_t n = 0;
+    while (std::getline(f, line)) n += !line.empty() && line[0] != '#';
+    return n;
+  };
+  EXPECT_EQ(count("train"), 700u);
+  EXPECT_EQ(count("val"), 150u);
+  EXPECT_EQ(count("test"), 150u);
+  EXPECT_EQ(count("mini_train"), 8u);
+  EXPECT_EQ(count("mini_val"), 2u);
+}
+
+}  // namespace
+}  // namespace sw
