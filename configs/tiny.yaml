@@ -30,3 +30,4 @@ train:
   batch_size: 1
   lr: 1.0e-3
   warmup_iters: 50
+  max_iters_per_epoch: 50   # keeps the demo within minutes on 2 cores; 0 = whole epochs

@@ -32,7 +32,9 @@ TEST(Dataset, SplitsAndGtLoading) {
   EXPECT_EQ(resolve_split(*t, "all"), std::vector<int32_t>{0});
   sw::test::write_file(d / "bad.txt", "scene-9999\n");
   EXPECT_THROW(resolve_split(*t, d / "bad.txt"), DataError);
-  EXPECT_THROW(resolve_split(*t, "train"), ConfigError);  // no <dataroot>/splits/train.txt
+  // no <dataroot>/splits/train.txt: the shipped official list is used; of its 700 scenes only scene-0001 is here
+  EXPECT_EQ(resolve_split(*t, "train"), std::vector<int32_t>{0});
+  EXPECT_THROW(resolve_split(*t, "val"), DataError);  // none of the 150 official val scenes is here
   sw::test::write_file(d / "splits/train.txt", "scene-0001\n");
   EXPECT_EQ(resolve_split(*t, "train").size(), 1u);
 
