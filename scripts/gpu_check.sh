@@ -1,56 +1,87 @@
 #!/usr/bin/env bash
-# One GPU-machine session in one call: build against the wheel's LibTorch, run the whole suite, and (with
-# --bench) the benchmarks. Everything is logged under $OUT (the device tool's output folder) or ./gpu_out.
-# Usage (device machine, repository root, .deps/offline carried): scripts/gpu_check.sh [--bench] [--only test_NAME]   (--only: run one test binary)
+# One GPU-machine call: build against the wheel's LibTorch, run the suite, the benchmarks and the deployment check,
+# in stages; everything is logged under $OUT (the device tool's output folder) or ./gpu_out.
+# Usage (device machine, repository root, .deps/offline carried):
+#   scripts/gpu_check.sh [--stages build,tests,bench,deploy] [--only test_NAME] [--deadline SECONDS]
+#   build:  scripts/build_gpu.sh into build-gpu (incremental on a warm machine)
+#   tests:  every test binary (or --only one), with a backtrace summary on a crash
+#   bench:  bench --mode infer and --mode train on the paper config (side by side variants, card rates)
+#   deploy: scripts/deploy_check.sh (export on CUDA + CPU, Python torch.jit.load, ONNX, infer)
+# --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 OUT="${OUT:-$ROOT/gpu_out}"
 mkdir -p "$OUT"
-BENCH=0
+STAGES="build,tests"
 ONLY=""
+DEADLINE=570
 while [ $# -gt 0 ]; do
   case "$1" in
-    --bench) BENCH=1 ;;
+    --stages) STAGES="$2"; shift ;;
     --only) ONLY="$2"; shift ;;
+    --deadline) DEADLINE="$2"; shift ;;
+    --bench) STAGES="$STAGES,bench" ;;  # old spelling
     *) echo "gpu_check.sh: unknown argument $1" >&2; exit 2 ;;
   esac
   shift
 done
+START=$(date +%s)
+has() { [[ ",$STAGES," == *",$1,"* ]]; }
+left() { echo $(( DEADLINE - ($(date +%s) - START) )); }
 export NCCL_NVLS_ENABLE=0
 PY="$(command -v python3)"
+B="$ROOT/build-gpu"
 {
   nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv
   "$PY" -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "cudnn", torch.backends.cudnn.version())'
-  echo "cores $(nproc); $(gcc --version | head -1); $(cmake --version | head -1)"
-  for t in gdb cuda-gdb addr2line; do echo "$t: $(command -v $t || echo absent)"; done
+  echo "cores $(nproc); $(gcc --version | head -1); $(cmake --version | head -1); commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo none)"
 } 2>&1 | tee "$OUT/machine.txt"
-t0=$(date +%s)
-SW_JOBS="${SW_JOBS:-$(nproc)}" bash "$ROOT/scripts/build_gpu.sh" --no-test --keep-going --deps "${SW_DEPS:-$ROOT/.deps/offline}" \
-  > "$OUT/build.log" 2>&1
-echo "build: $(( $(date +%s) - t0 )) s; errors: $(grep -c 'error:' "$OUT/build.log")" | tee "$OUT/summary.txt"
-grep -E "error:|FAILED:" "$OUT/build.log" | head -20 | tee -a "$OUT/summary.txt"
-cd "$ROOT/build-gpu" || exit 1
-if [ "$BENCH" = 1 ] && [ -x ./sparseworld ]; then
-  for mode in infer; do
-    timeout 240 ./sparseworld bench --mode $mode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" --device cuda \
-      > "$OUT/bench_$mode.txt" 2>&1
-    tail -30 "$OUT/bench_$mode.txt"
+
+if has build; then
+  t0=$(date +%s)
+  SW_JOBS="${SW_JOBS:-$(nproc)}" timeout "$(left)" bash "$ROOT/scripts/build_gpu.sh" --no-test --keep-going \
+    --deps "${SW_DEPS:-$ROOT/.deps/offline}" > "$OUT/build.log" 2>&1
+  echo "build: $(( $(date +%s) - t0 )) s; errors: $(grep -c 'error:' "$OUT/build.log")" | tee -a "$OUT/summary.txt"
+  grep -E "error:|FAILED:" "$OUT/build.log" | head -20 | tee -a "$OUT/summary.txt"
+fi
+
+if has tests; then
+  cd "$B" || exit 1
+  for t in tests/test_*; do
+    [ -x "$t" ] || continue
+    [ -n "$ONLY" ] && [ "$(basename "$t")" != "$ONLY" ] && continue
+    n=$(basename "$t")
+    if [ "$(left)" -lt 20 ]; then echo "$n: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
+    lim=$(left); [ "$lim" -gt 200 ] && lim=200
+    s=$(date +%s)
+    SW_BIN="$B/sparseworld" timeout "$lim" "$t" --gtest_brief=1 > "$OUT/$n.log" 2>&1
+    rc=$?
+    echo "$n: rc=$rc, $(( $(date +%s) - s )) s, $(grep -cE '^\[  SKIPPED' "$OUT/$n.log") skipped; $(grep -E '^\[  (PASSED|FAILED)' "$OUT/$n.log" | tr '\n' ' ')" \
+      | tee -a "$OUT/summary.txt"
+    grep -E "^\[  FAILED  \] [A-Za-z]" "$OUT/$n.log" | head -10 | tee -a "$OUT/summary.txt"
+    if [ $rc -ge 128 ] || grep -q "fatal signal" "$OUT/$n.log"; then
+      grep -A30 "fatal signal" "$OUT/$n.log" | tee -a "$OUT/summary.txt"
+    fi
+  done
+  cd "$ROOT"
+fi
+
+if has bench && [ -x "$B/sparseworld" ]; then
+  for mode in infer train; do
+    if [ "$(left)" -lt 60 ]; then echo "bench $mode: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
+    extra=""; [ $mode = train ] && extra="--steps 8 --model-warmup 2"
+    timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode $mode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+      --device cuda $extra > "$OUT/bench_$mode.json" 2> "$OUT/bench_$mode.txt"
+    echo "bench $mode: rc=$?" | tee -a "$OUT/summary.txt"
+    grep -A12 "^device" "$OUT/bench_$mode.txt" | tee -a "$OUT/summary.txt"
   done
 fi
-for t in tests/test_*; do
-  [ -x "$t" ] || continue
-  [ -n "$ONLY" ] && [ "$(basename "$t")" != "$ONLY" ] && continue
-  s=$(date +%s)
-  SW_BIN="$PWD/sparseworld" timeout 150 "$t" --gtest_brief=1 > "$OUT/$(basename "$t").log" 2>&1
-  rc=$?
-  echo "$(basename "$t"): rc=$rc, $(( $(date +%s) - s )) s, $(grep -cE '^\[  SKIPPED|SKIPPED \]' "$OUT/$(basename "$t").log") skipped; $(tail -1 "$OUT/$(basename "$t").log")" \
-    | tee -a "$OUT/summary.txt"
-  if [ $rc -ge 128 ] || grep -q "fatal signal" "$OUT/$(basename "$t").log"; then
-    grep -A40 "fatal signal" "$OUT/$(basename "$t").log" | tee -a "$OUT/summary.txt"
-    if command -v gdb >/dev/null; then
-      test_name=$(grep -o "fatal signal in test .*" "$OUT/$(basename "$t").log" | head -1 | sed 's/fatal signal in test //')
-      gdb -batch -ex run -ex bt --args "$t" --gtest_filter="*${test_name}" > "$OUT/$(basename "$t").gdb.txt" 2>&1
-      grep -E "^#" "$OUT/$(basename "$t").gdb.txt" | head -30 | tee -a "$OUT/summary.txt"
-    fi
+
+if has deploy && [ -x "$B/sparseworld" ]; then
+  if [ "$(left)" -lt 60 ]; then echo "deploy: not run (deadline)" | tee -a "$OUT/summary.txt"; else
+    SW_DEPLOY_WORK=/tmp/sw_deploy timeout "$(( $(left) - 5 ))" bash "$ROOT/scripts/deploy_check.sh" "$B" "$PY" cuda \
+      > "$OUT/deploy_check.txt" 2>&1
+    echo "deploy: rc=$?; $(tail -1 "$OUT/deploy_check.txt")" | tee -a "$OUT/summary.txt"
   fi
-done
+fi
+echo "total: $(( $(date +%s) - START )) s" | tee -a "$OUT/summary.txt"

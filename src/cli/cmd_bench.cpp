@@ -1,6 +1,7 @@
 // `sparseworld bench --mode <mode>`: throughput benchmarks, one function per mode (dispatch table below).
 //   loader: input pipeline samples/s and the per-core rate (src/data/loader_bench.h).
 //   infer:  whole-model inference latency/FPS, every variant side by side with the plain path (train/model_bench.h).
+//   train:  one optimiser step (forward, losses, backward, AdamW) per variant and phase: samples/s, peak memory.
 #include <functional>
 #include <iostream>
 #include <map>
@@ -56,15 +57,17 @@ int run_loader(BenchArgs& a) {
 
 // ---- mode: infer ----------------------------------------------------------------------------------
 void add_model_options(CLI::App& app, BenchArgs& a) {
-  app.add_option("--device", a.model.device, "[infer] cpu, cuda or auto")->capture_default_str();
-  app.add_option("--steps", a.model.steps, "[infer] timed iterations per variant")->capture_default_str()
+  app.add_option("--device", a.model.device, "[infer, train] cpu, cuda or auto")->capture_default_str();
+  app.add_option("--steps", a.model.steps, "[infer, train] timed iterations per variant")->capture_default_str()
       ->check(CLI::Range(1, 100000));
-  app.add_option("--model-warmup", a.model.warmup, "[infer] untimed iterations per variant")->capture_default_str()
+  app.add_option("--model-warmup", a.model.warmup, "[infer, train] untimed iterations per variant")->capture_default_str()
       ->check(CLI::Range(0, 1000));
-  app.add_option("--batch", a.model.batch, "[infer] samples per forward")->capture_default_str()
+  app.add_option("--batch", a.model.batch, "[infer, train] samples per forward")->capture_default_str()
       ->check(CLI::Range(1, 256));
-  app.add_option("--variants", a.variants, "[infer] comma-separated variant names (default: all for the device)");
+  app.add_option("--variants", a.variants, "[infer, train] comma-separated variant names (default: all for the device)");
   app.add_flag("!--no-voxelize", a.model.with_voxelize, "[infer] time the network only (no voxelisation)");
+  app.add_option("--phase", a.model.phase, "[train] pretrain, finetune (K = F forecast steps) or both")
+      ->capture_default_str()->check(CLI::IsMember({"pretrain", "finetune", "both"}));
 }
 
 int run_infer(BenchArgs& a) {
@@ -76,9 +79,19 @@ int run_infer(BenchArgs& a) {
   return 0;
 }
 
+// ---- mode: train ----------------------------------------------------------------------------------
+int run_train(BenchArgs& a) {
+  sw::Config cfg = sw::load_config(a.config.paths, a.config.overrides);
+  if (!a.variants.empty()) a.model.variants = sw::split(a.variants, ',');
+  sw::ModelBenchReport r = sw::run_train_bench(cfg, a.model);
+  std::cerr << r.table();
+  std::cout << r.json() << std::endl;
+  return 0;
+}
+
 // ---- dispatch -------------------------------------------------------------------------------------
 const std::map<std::string, std::function<int(BenchArgs&)>>& modes() {
-  static const std::map<std::string, std::function<int(BenchArgs&)>> m = {{"loader", run_loader}, {"infer", run_infer}};
+  static const std::map<std::string, std::function<int(BenchArgs&)>> m = {{"loader", run_loader}, {"infer", run_infer}, {"train", run_train}};
   return m;
 }
 

@@ -1,6 +1,7 @@
 #include "train/model_bench.h"
 
-#include <sys/resource.h>
+#include "train/bench_common.h"
+
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -24,7 +25,6 @@
 #ifdef SW_WITH_CUDA
 #include <ATen/autocast_mode.h>
 #include <ATen/cuda/CUDAGraph.h>
-#include <c10/cuda/CUDACachingAllocator.h>
 #include <c10/cuda/CUDAGuard.h>
 #include <c10/cuda/CUDAStream.h>
 #include <c10/cuda/CUDAFunctions.h>
@@ -32,6 +32,7 @@
 #endif
 
 namespace sw {
+using namespace bench;
 namespace {
 
 struct Variant {
@@ -55,112 +56,6 @@ std::vector<Variant> all_variants(bool cuda) {
           {"caching-allocator/streaming", false, false, false, true, true}};
 }
 
-// nuScenes-like ring: CAM_FRONT, FRONT_RIGHT, FRONT_LEFT, BACK, BACK_LEFT, BACK_RIGHT (spec camera order),
-// 1.5 m above the ego origin, pinhole with a 70 degree horizontal field of view in network-input pixels.
-torch::Tensor camera_rig(int64_t views, int64_t frames, int64_t h, int64_t w) {
-  const double yaw_deg[6] = {0, -55, 55, 180, 110, -110};
-  const double f = 0.5 * static_cast<double>(w) / std::tan(35.0 * M_PI / 180.0);
-  torch::Tensor out = torch::zeros({frames * views, 4, 4}, torch::kFloat64);
-  auto a = out.accessor<double, 3>();
-  for (int64_t t = 0; t < frames; ++t) {
-    for (int64_t v = 0; v < views; ++v) {
-      const double psi = yaw_deg[v % 6] * M_PI / 180.0;
-      const double fwd[3] = {std::cos(psi), std::sin(psi), 0}, right[3] = {std::sin(psi), -std::cos(psi), 0},
-                   down[3] = {0, 0, -1};
-      const double c[3] = {1.0 * std::cos(psi), 1.0 * std::sin(psi), 1.5};
-      const double* rows[3] = {right, down, fwd};
-      double rt[3][4];
-      for (int r = 0; r < 3; ++r) {
-        rt[r][3] = 0;
-        for (int k = 0; k < 3; ++k) {
-          rt[r][k] = rows[r][k];
-          rt[r][3] -= rows[r][k] * c[k];
-        }
-      }
-      const double kmat[3][3] = {{f, 0, 0.5 * w}, {0, f, 0.5 * h}, {0, 0, 1}};
-      const int64_t i = t * views + v;
-      for (int r = 0; r < 3; ++r)
-        for (int col = 0; col < 4; ++col) {
-          double s = 0;
-          for (int k = 0; k < 3; ++k) s += kmat[r][k] * rt[k][col];
-          a[i][r][col] = s;
-        }
-      a[i][3][3] = 1;
-    }
-  }
-  return out.to(torch::kFloat32);
-}
-
-void sync(const torch::Device& d) {
-#ifdef SW_WITH_CUDA
-  if (d.is_cuda()) cudaDeviceSynchronize();
-#endif
-}
-
-double peak_mb(const torch::Device& d) {
-#ifdef SW_WITH_CUDA
-  if (d.is_cuda()) {
-    const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(d.index() < 0 ? 0 : d.index());
-    return static_cast<double>(stats.allocated_bytes[0].peak) / (1 << 20);
-  }
-#endif
-  struct rusage ru {};
-  getrusage(RUSAGE_SELF, &ru);
-  return static_cast<double>(ru.ru_maxrss) / 1024.0;
-}
-
-void reset_peak(const torch::Device& d) {
-#ifdef SW_WITH_CUDA
-  if (d.is_cuda()) {
-    c10::cuda::CUDACachingAllocator::emptyCache();
-    c10::cuda::CUDACachingAllocator::resetPeakStats(d.index() < 0 ? 0 : d.index());
-  }
-#endif
-}
-
-std::string device_name(const torch::Device& d) {
-#ifdef SW_WITH_CUDA
-  if (d.is_cuda()) {
-    cudaDeviceProp p{};
-    cudaGetDeviceProperties(&p, d.index() < 0 ? 0 : d.index());
-    return p.name;
-  }
-#endif
-  std::ostringstream os;
-  os << "CPU (" << torch::get_num_threads() << " threads)";
-  return os.str();
-}
-
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
-}
-
-// The card's achievable rates, measured here so the floor in docs/performance.md uses this card's numbers.
-std::pair<double, double> measure_card(const torch::Device& d) {
-  if (!d.is_cuda()) return {0, 0};
-  torch::NoGradGuard ng;
-  const int64_t n = 8192;
-  auto a = torch::randn({n, n}, torch::TensorOptions().device(d).dtype(torch::kBFloat16));
-  auto b = torch::randn({n, n}, a.options());
-  for (int i = 0; i < 3; ++i) torch::mm(a, b);
-  sync(d);
-  auto t0 = std::chrono::steady_clock::now();
-  const int reps = 20;
-  for (int i = 0; i < reps; ++i) torch::mm(a, b);
-  sync(d);
-  const double s_mm = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  auto src = torch::empty({int64_t(1) << 28}, torch::TensorOptions().device(d).dtype(torch::kFloat32));  // 1 GiB
-  auto dst = torch::empty_like(src);
-  dst.copy_(src);
-  sync(d);
-  t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < 10; ++i) dst.copy_(src);
-  sync(d);
-  const double s_cp = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {2.0 * n * n * n * reps / s_mm / 1e12, 2.0 * 4.0 * (int64_t(1) << 28) * 10 / s_cp / 1e9};
-}
-
 }  // namespace
 
 std::vector<std::string> infer_bench_variants(const std::string& device_type) {
@@ -170,11 +65,8 @@ std::vector<std::string> infer_bench_variants(const std::string& device_type) {
 }
 
 ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& o) {
-  const bool want_cuda = o.device == "cuda" || (o.device == "auto" && torch::cuda::is_available());
-  if (want_cuda && !torch::cuda::is_available()) SW_THROW(ConfigError, "bench: --device cuda but no CUDA device");
-  if (o.device != "cpu" && o.device != "cuda" && o.device != "auto")
-    SW_THROW(ConfigError, "bench: --device must be cpu, cuda or auto, got '", o.device, "'");
-  const torch::Device dev = want_cuda ? torch::Device(torch::kCUDA, 0) : torch::Device(torch::kCPU);
+  const torch::Device dev = resolve_device(o.device);
+  const bool want_cuda = dev.is_cuda();
   std::vector<Variant> variants;
   for (const auto& v : all_variants(want_cuda)) {
     if (o.variants.empty() || std::find(o.variants.begin(), o.variants.end(), v.name) != o.variants.end())
@@ -189,11 +81,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
   ModelBenchReport rep;
   rep.device_name = device_name(dev);
   rep.torch_version = compat::torch_version();
-#ifdef SW_WITH_CUDA
-  rep.cuda_version = std::to_string(CUDART_VERSION / 1000) + "." + std::to_string((CUDART_VERSION % 1000) / 10);
-#else
-  rep.cuda_version = "none";
-#endif
+  rep.cuda_version = cuda_runtime_version();
   rep.config_hash = config_hash(cfg_in);
   rep.batch = o.batch;
   const ModelConfig& mc = cfg_in.model;
@@ -371,13 +259,14 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
 std::string ModelBenchReport::json() const {
   std::ostringstream os;
   os << std::setprecision(6);
-  os << "{\"mode\": \"infer\", \"device\": \"" << device_name << "\", \"torch\": \"" << torch_version
+  os << "{\"mode\": \"" << mode << "\", \"device\": \"" << device_name << "\", \"torch\": \"" << torch_version
      << "\", \"cuda\": \"" << cuda_version << "\", \"config_hash\": \"" << config_hash << "\", \"batch\": " << batch
      << ", \"images_per_sample\": " << images_per_sample << ", \"queries\": " << queries
      << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
-    os << (i ? ", " : "") << "{\"name\": \"" << r.name << "\", \"precision\": \"" << r.precision
+    os << (i ? ", " : "") << "{\"name\": \"" << r.name << "\", \"phase\": \"" << r.phase
+       << "\", \"precision\": \"" << r.precision
        << "\", \"cuda_kernels\": " << (r.cuda_kernels ? "true" : "false")
        << ", \"channels_last\": " << (r.channels_last ? "true" : "false")
        << ", \"streaming\": " << (r.streaming ? "true" : "false")
@@ -398,14 +287,20 @@ std::string ModelBenchReport::table() const {
   if (card_bf16_tflops > 0)
     os << "; card measured: bf16 matmul " << std::fixed << std::setprecision(0) << card_bf16_tflops
        << " TFLOP/s, copy " << card_copy_gbps << " GB/s";
-  os << "\n\n| variant | precision | kernels | channels-last | mean ms | p50 ms | p90 ms | FPS | speed-up | peak MB |\n"
+  os << "\n\n| variant | precision | kernels | channels-last | mean ms | p50 ms | p90 ms | "
+     << (mode == "train" ? "samples/s" : "FPS") << " | speed-up | peak MB |\n"
      << "|---|---|---|---|---|---|---|---|---|---|\n";
   os << std::fixed;
+  auto base_ms = [&](const ModelBenchRow& r) {  // the first row of the same phase is the baseline
+    for (const auto& b : rows)
+      if (b.phase == r.phase) return b.mean_ms;
+    return r.mean_ms;
+  };
   for (const auto& r : rows) {
     os << "| " << r.name << " | " << r.precision << " | " << (r.cuda_kernels ? "yes" : "no") << " | "
        << (r.channels_last ? "yes" : "no") << " | " << std::setprecision(1) << r.mean_ms << " | " << r.p50_ms << " | "
        << r.p90_ms << " | " << std::setprecision(2) << r.fps << " | " << std::setprecision(2)
-       << (rows.empty() ? 1.0 : rows.front().mean_ms / r.mean_ms) << "x | " << std::setprecision(0) << r.peak_mem_mb
+       << base_ms(r) / r.mean_ms << "x | " << std::setprecision(0) << r.peak_mem_mb
        << " |\n";
   }
   for (const auto& r : rows)

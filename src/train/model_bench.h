@@ -1,5 +1,5 @@
-// `sparseworld bench --mode infer`: whole-model inference speed, every variant measured side by side in one run
-// against the plain path (issue: GPU performance). Figures printed as one JSON object plus a table.
+// `sparseworld bench --mode infer|train`: whole-model inference and training speed, every variant measured side by
+// side in one run against the plain path (issue: GPU performance). Figures printed as one JSON object plus a table.
 //
 // Inference = normalised images (B, T*V, 3, H, W) + ego2img + ego state -> the 7 semantic grids (current frame and
 // every forecast step, voxelised exactly as the evaluator does) and the planned trajectory, synchronised at the end.
@@ -7,6 +7,12 @@
 // backbone features of the T-1 previous frames (the test-time cache of the reference, data-eval-spec 5.7).
 // Weights are random (speed does not depend on them); the camera rig is a nuScenes-like ring of six cameras so
 // that the sampling points project into the images as in real data.
+//
+// Training = one optimiser step exactly as the trainer makes it (TASS assignment, forward, every loss term of the
+// phase incl. the 1-NN matchings, backward, global-norm clipping, AdamW), on a synthetic batch whose Occ3D grids
+// have a realistic number of occupied voxels (a ground layer plus boxes, ~50 k per frame, the ego moving 1.6 m per
+// future step). Rows are variant x phase: pretraining (one forecast step, weight 0, stacked GT) and finetuning at
+// the full curriculum (K = F forecast steps, temporal mask, trajectory terms).
 #pragma once
 #include <string>
 #include <vector>
@@ -22,19 +28,22 @@ struct ModelBenchOptions {
   int64_t batch = 1;
   bool with_voxelize = true;    ///< include the 7 voxelisations (end to end); off = network only
   std::vector<std::string> variants;  ///< names to run (empty = all for the device)
+  std::string phase = "both";   ///< train mode: pretrain, finetune or both
 };
 
 struct ModelBenchRow {
-  std::string name;             ///< e.g. "plain/full", "fast/streaming"
+  std::string name;             ///< e.g. "plain/full", "fast/streaming"; train mode: "fast/bf16 finetune"
   std::string precision;        ///< fp32 | bf16
+  std::string phase;            ///< train mode: pretrain | finetune (speed-ups compare rows of one phase)
   bool cuda_kernels = false, channels_last = false, streaming = false, caching_cpu_allocator = false;
-  double mean_ms = 0, p50_ms = 0, p90_ms = 0, fps = 0;  ///< fps = batch / mean latency
+  double mean_ms = 0, p50_ms = 0, p90_ms = 0, fps = 0;  ///< fps = batch / mean latency (train: samples/s)
   double peak_mem_mb = 0;       ///< CUDA: peak allocated by the caching allocator; CPU: process peak RSS so far
   bool graph = false;           ///< head replayed as a CUDA graph
   std::string note;             ///< e.g. why a graph capture fell back to eager
 };
 
 struct ModelBenchReport {
+  std::string mode = "infer";   ///< infer | train
   std::string device_name, torch_version, cuda_version, config_hash;
   int64_t batch = 1, images_per_sample = 0, queries = 0;
   double card_bf16_tflops = 0;  ///< measured: 8192^3 bf16 matmul rate (CUDA only)
@@ -49,5 +58,11 @@ ModelBenchReport run_infer_bench(const Config& cfg, const ModelBenchOptions& opt
 
 /// Names of the inference variants for a device ("cpu" or "cuda").
 std::vector<std::string> infer_bench_variants(const std::string& device_type);
+
+/// Runs the training-step benchmark (see above). Throws ConfigError for an unknown variant or phase.
+ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& opts);
+
+/// Names of the training variants for a device ("cpu" or "cuda").
+std::vector<std::string> train_bench_variants(const std::string& device_type);
 
 }  // namespace sw

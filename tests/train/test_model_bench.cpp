@@ -41,5 +41,40 @@ TEST(ModelBench, RejectsUnknownVariantAndDevice) {
   EXPECT_THROW(run_infer_bench(tiny_config(), o), ConfigError);
 }
 
+TEST(TrainBench, CpuRunsEveryVariantAndPhaseSideBySide) {
+  ModelBenchOptions o;
+  o.device = "cpu";
+  o.steps = 1;
+  o.warmup = 0;
+  ModelBenchReport r = run_train_bench(tiny_config(), o);
+  EXPECT_EQ(r.mode, "train");
+  ASSERT_EQ(r.rows.size(), 2 * train_bench_variants("cpu").size());  // variant x {pretrain, finetune}
+  for (size_t i = 0; i < r.rows.size(); ++i) {
+    EXPECT_EQ(r.rows[i].phase, i % 2 == 0 ? "pretrain" : "finetune");
+    EXPECT_GT(r.rows[i].mean_ms, 0) << r.rows[i].name;
+    EXPECT_NEAR(r.rows[i].fps, 1000.0 / r.rows[i].mean_ms, 1e-9);
+  }
+  EXPECT_EQ(r.rows[0].name, "c10-allocator/fp32 pretrain");
+  EXPECT_FALSE(r.rows[0].caching_cpu_allocator);
+  EXPECT_TRUE(r.rows[2].caching_cpu_allocator);
+  EXPECT_NE(r.json().find("{\"mode\": \"train\""), std::string::npos);
+  EXPECT_NE(r.table().find("samples/s"), std::string::npos);
+  // speed-ups compare rows of one phase: each phase's first row is 1.00x
+  const std::string table = r.table();
+  const size_t row = table.find("| c10-allocator/fp32 finetune |");
+  ASSERT_NE(row, std::string::npos);
+  EXPECT_NE(table.substr(row, table.find('\n', row) - row).find("| 1.00x |"), std::string::npos) << table;
+}
+
+TEST(TrainBench, RejectsUnknownVariantAndPhase) {
+  ModelBenchOptions o;
+  o.device = "cpu";
+  o.variants = {"fast/bf16"};  // a CUDA variant
+  EXPECT_THROW(run_train_bench(tiny_config(), o), ConfigError);
+  o.variants.clear();
+  o.phase = "warmup";
+  EXPECT_THROW(run_train_bench(tiny_config(), o), ConfigError);
+}
+
 }  // namespace
 }  // namespace sw

@@ -1,0 +1,141 @@
+#include "train/bench_common.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "core/error.h"
+
+#ifdef SW_WITH_CUDA
+#include <c10/cuda/CUDACachingAllocator.h>
+#include <cuda_runtime_api.h>
+#endif
+
+namespace sw {
+namespace bench {
+
+torch::Tensor camera_rig(int64_t views, int64_t frames, int64_t h, int64_t w) {
+  const double yaw_deg[6] = {0, -55, 55, 180, 110, -110};
+  const double f = 0.5 * static_cast<double>(w) / std::tan(35.0 * M_PI / 180.0);
+  torch::Tensor out = torch::zeros({frames * views, 4, 4}, torch::kFloat64);
+  auto a = out.accessor<double, 3>();
+  for (int64_t t = 0; t < frames; ++t) {
+    for (int64_t v = 0; v < views; ++v) {
+      const double psi = yaw_deg[v % 6] * M_PI / 180.0;
+      const double fwd[3] = {std::cos(psi), std::sin(psi), 0}, right[3] = {std::sin(psi), -std::cos(psi), 0},
+                   down[3] = {0, 0, -1};
+      const double c[3] = {1.0 * std::cos(psi), 1.0 * std::sin(psi), 1.5};
+      const double* rows[3] = {right, down, fwd};
+      double rt[3][4];
+      for (int r = 0; r < 3; ++r) {
+        rt[r][3] = 0;
+        for (int k = 0; k < 3; ++k) {
+          rt[r][k] = rows[r][k];
+          rt[r][3] -= rows[r][k] * c[k];
+        }
+      }
+      const double kmat[3][3] = {{f, 0, 0.5 * w}, {0, f, 0.5 * h}, {0, 0, 1}};
+      const int64_t i = t * views + v;
+      for (int r = 0; r < 3; ++r)
+        for (int col = 0; col < 4; ++col) {
+          double s = 0;
+          for (int k = 0; k < 3; ++k) s += kmat[r][k] * rt[k][col];
+          a[i][r][col] = s;
+        }
+      a[i][3][3] = 1;
+    }
+  }
+  return out.to(torch::kFloat32);
+}
+
+void sync(const torch::Device& d) {
+#ifdef SW_WITH_CUDA
+  if (d.is_cuda()) cudaDeviceSynchronize();
+#endif
+}
+
+double peak_mb(const torch::Device& d) {
+#ifdef SW_WITH_CUDA
+  if (d.is_cuda()) {
+    const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(d.index() < 0 ? 0 : d.index());
+    return static_cast<double>(stats.allocated_bytes[0].peak) / (1 << 20);
+  }
+#endif
+  struct rusage ru {};
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_maxrss) / 1024.0;
+}
+
+void reset_peak(const torch::Device& d) {
+#ifdef SW_WITH_CUDA
+  if (d.is_cuda()) {
+    c10::cuda::CUDACachingAllocator::emptyCache();
+    c10::cuda::CUDACachingAllocator::resetPeakStats(d.index() < 0 ? 0 : d.index());
+  }
+#endif
+}
+
+std::string device_name(const torch::Device& d) {
+#ifdef SW_WITH_CUDA
+  if (d.is_cuda()) {
+    cudaDeviceProp p{};
+    cudaGetDeviceProperties(&p, d.index() < 0 ? 0 : d.index());
+    return p.name;
+  }
+#endif
+  std::ostringstream os;
+  os << "CPU (" << torch::get_num_threads() << " threads)";
+  return os.str();
+}
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * (v.size() - 1) + 0.5)))];
+}
+
+// The card's achievable rates, measured here so the floor in docs/performance.md uses this card's numbers.
+std::pair<double, double> measure_card(const torch::Device& d) {
+  if (!d.is_cuda()) return {0, 0};
+  torch::NoGradGuard ng;
+  const int64_t n = 8192;
+  auto a = torch::randn({n, n}, torch::TensorOptions().device(d).dtype(torch::kBFloat16));
+  auto b = torch::randn({n, n}, a.options());
+  for (int i = 0; i < 3; ++i) torch::mm(a, b);
+  sync(d);
+  auto t0 = std::chrono::steady_clock::now();
+  const int reps = 20;
+  for (int i = 0; i < reps; ++i) torch::mm(a, b);
+  sync(d);
+  const double s_mm = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  auto src = torch::empty({int64_t(1) << 28}, torch::TensorOptions().device(d).dtype(torch::kFloat32));  // 1 GiB
+  auto dst = torch::empty_like(src);
+  dst.copy_(src);
+  sync(d);
+  t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 10; ++i) dst.copy_(src);
+  sync(d);
+  const double s_cp = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return {2.0 * n * n * n * reps / s_mm / 1e12, 2.0 * 4.0 * (int64_t(1) << 28) * 10 / s_cp / 1e9};
+}
+
+std::string cuda_runtime_version() {
+#ifdef SW_WITH_CUDA
+  return std::to_string(CUDART_VERSION / 1000) + "." + std::to_string((CUDART_VERSION % 1000) / 10);
+#else
+  return "none";
+#endif
+}
+
+torch::Device resolve_device(const std::string& name) {
+  if (name != "cpu" && name != "cuda" && name != "auto")
+    SW_THROW(ConfigError, "bench: --device must be cpu, cuda or auto, got '", name, "'");
+  const bool want_cuda = name == "cuda" || (name == "auto" && torch::cuda::is_available());
+  if (want_cuda && !torch::cuda::is_available()) SW_THROW(ConfigError, "bench: --device cuda but no CUDA device");
+  return want_cuda ? torch::Device(torch::kCUDA, 0) : torch::Device(torch::kCPU);
+}
+
+}  // namespace bench
+}  // namespace sw

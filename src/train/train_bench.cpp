@@ -1,0 +1,231 @@
+// `sparseworld bench --mode train`: one optimiser step of the trainer, per variant and phase (model_bench.h).
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+
+#include "core/cpu_allocator.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "core/strings.h"
+#include "core/torch_compat.h"
+#include "data/sample.h"
+#include "models/sparse_world.h"
+#include "ops/cuda_ops.h"
+#include "train/bench_common.h"
+#include "train/model_bench.h"
+#include "train/sparse_world_loss.h"
+#include "train/tass.h"
+
+namespace sw {
+using namespace bench;
+namespace {
+
+struct TrainVariant {
+  std::string name;
+  bool bf16 = false, kernels = false, channels_last = false, caching = true;
+};
+
+std::vector<TrainVariant> train_variants(bool cuda) {
+  if (cuda) return {{"plain/fp32", false, false, false}, {"fast/fp32", false, true, true}, {"fast/bf16", true, true, true}};
+  return {{"c10-allocator/fp32", false, false, false, false}, {"caching-allocator/fp32", false, false, false, true}};
+}
+
+constexpr int64_t kGrid = 200, kHeight = 16;
+constexpr int64_t kShiftPerStep = 4;  // voxels (1.6 m) the ego moves forward per 0.5 s future step
+
+// One Occ3D-like world per sample: a ground layer (road |y| < 8 m, sidewalk to 11 m, terrain beyond), building
+// blocks and vegetation along both sides, cars on the road; frame k is the window seen 1.6 k m further ahead.
+torch::Tensor synthetic_occ(int64_t batch, int64_t frames, uint64_t seed) {
+  const int64_t len = kGrid + kShiftPerStep * (frames - 1);
+  torch::Tensor world = torch::full({batch, len, kGrid, kHeight}, 17, torch::kUInt8);
+  auto w = world.accessor<uint8_t, 4>();
+  std::mt19937_64 rng(seed);
+  auto uni = [&](int64_t lo, int64_t hi) { return std::uniform_int_distribution<int64_t>(lo, hi)(rng); };
+  for (int64_t b = 0; b < batch; ++b) {
+    for (int64_t x = 0; x < len; ++x)
+      for (int64_t y = 0; y < kGrid; ++y) {
+        const double ym = std::abs((static_cast<double>(y) + 0.5) * 0.4 - 40.0);
+        w[b][x][y][2] = ym < 8 ? 11 : (ym < 11 ? 13 : 14);
+      }
+    for (int side = 0; side < 2; ++side) {  // blocks 4-12 m long with gaps, alternately buildings and trees
+      int64_t x = uni(0, 10);
+      while (x < len) {
+        const int64_t l = uni(10, 30), top = uni(6, 11);
+        const uint8_t cls = uni(0, 2) == 0 ? 16 : 15;
+        const int64_t y0 = side == 0 ? 137 : 55, y1 = side == 0 ? 145 : 63;  // |y| in [14.8, 18 m]
+        for (int64_t xi = x; xi < std::min(len, x + l); ++xi)
+          for (int64_t yi = y0; yi < y1; ++yi)
+            for (int64_t z = 3; z <= top; ++z) w[b][xi][yi][z] = cls;
+        x += l + uni(5, 20);
+      }
+    }
+    for (int c = 0; c < 24; ++c) {  // cars 4.4 x 2 x 1.6 m on the road
+      const int64_t x0 = uni(0, len - 11), y0 = uni(82, 113);
+      for (int64_t xi = x0; xi < x0 + 11; ++xi)
+        for (int64_t yi = y0; yi < y0 + 5; ++yi)
+          for (int64_t z = 3; z < 7; ++z) w[b][xi][yi][z] = 4;
+    }
+  }
+  std::vector<torch::Tensor> per_frame;
+  for (int64_t k = 0; k < frames; ++k) per_frame.push_back(world.narrow(1, kShiftPerStep * k, kGrid));
+  return torch::stack(per_frame, 1).contiguous();
+}
+
+SampleBatch synthetic_batch(const Config& cfg, int64_t batch) {
+  const ModelConfig& mc = cfg.model;
+  const int64_t t = mc.num_frames, v = mc.num_views, h = cfg.data.input_size[0], w = cfg.data.input_size[1];
+  const int64_t F = mc.num_future_frames();
+  SampleBatch s;
+  s.images = torch::randn({batch, t * v, 3, h, w});
+  s.ego2img = camera_rig(v, t, h, w).unsqueeze(0).expand({batch, t * v, 4, 4}).contiguous();
+  s.ego2lidar = torch::eye(4).unsqueeze(0).expand({batch, 4, 4}).contiguous();
+  s.ego_state = torch::randn({batch, mc.ego_state_dim}) * 0.5;
+  s.traj = torch::zeros({batch, F, 2});
+  s.traj.select(2, 1).fill_(0.4 * kShiftPerStep);  // LiDAR frame: y forward
+  s.traj_mask = torch::ones({batch, F});
+  s.fut2cur = torch::eye(4).repeat({batch, F, 1, 1});
+  for (int64_t k = 1; k <= F; ++k) s.fut2cur.select(1, k - 1).select(1, 0).select(1, 3).fill_(0.4 * kShiftPerStep * k);
+  s.occ = synthetic_occ(batch, F + 1, static_cast<uint64_t>(cfg.seed));
+  for (int64_t b = 0; b < batch; ++b) {
+    s.tokens.push_back("bench" + std::to_string(b));
+    s.scenes.push_back("bench");
+  }
+  return s;
+}
+
+SampleBatch to_device(const SampleBatch& b, const torch::Device& d) {
+  SampleBatch o = b;
+  for (torch::Tensor* t : {&o.images, &o.ego2img, &o.ego2lidar, &o.ego_state, &o.traj, &o.traj_mask, &o.fut2cur})
+    if (t->defined()) *t = t->to(d, /*non_blocking=*/true);
+  return o;
+}
+
+}  // namespace
+
+std::vector<std::string> train_bench_variants(const std::string& device_type) {
+  std::vector<std::string> names;
+  for (const auto& v : train_variants(device_type == "cuda")) names.push_back(v.name);
+  return names;
+}
+
+ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) {
+  const torch::Device dev = resolve_device(o.device);
+  const auto known = train_bench_variants(dev.is_cuda() ? "cuda" : "cpu");
+  for (const auto& name : o.variants)
+    if (std::find(known.begin(), known.end(), name) == known.end())
+      SW_THROW(ConfigError, "bench: unknown train variant '", name, "' for ", dev, " (known: ", join(known, ", "), ")");
+  if (o.phase != "pretrain" && o.phase != "finetune" && o.phase != "both")
+    SW_THROW(ConfigError, "bench: --phase must be pretrain, finetune or both, got '", o.phase, "'");
+  std::vector<std::string> phases;
+  if (o.phase != "finetune") phases.push_back("pretrain");
+  if (o.phase != "pretrain") phases.push_back("finetune");
+
+  ModelBenchReport rep;
+  rep.mode = "train";
+  rep.device_name = device_name(dev);
+  rep.torch_version = compat::torch_version();
+  rep.cuda_version = cuda_runtime_version();
+  rep.config_hash = config_hash(cfg);
+  rep.batch = o.batch;
+  const ModelConfig& mc = cfg.model;
+  const int64_t F = mc.num_future_frames();
+  rep.images_per_sample = mc.num_frames * mc.num_views;
+  rep.queries = mc.total_queries();
+  std::tie(rep.card_bf16_tflops, rep.card_copy_gbps) = measure_card(dev);
+
+  torch::manual_seed(static_cast<uint64_t>(cfg.seed));
+  const SampleBatch host = synthetic_batch(cfg, o.batch);
+  const PointSetLossOptions loss_opts = loss_options_from(cfg.train.loss);
+  std::vector<int64_t> caps{mc.num_query};
+  for (auto k : mc.num_fu_query) caps.push_back(k);
+  const int64_t epochs = std::max(cfg.train.epochs, cfg.train.finetune_epoch + F);
+
+  for (const auto& var : train_variants(dev.is_cuda())) {
+    if (!o.variants.empty() && std::find(o.variants.begin(), o.variants.end(), var.name) == o.variants.end()) continue;
+    for (const auto& phase_name : phases) {
+      // the first pretraining epoch, or the first finetuning epoch of the full curriculum (K = F)
+      const int64_t epoch = phase_name == "pretrain" ? 0 : cfg.train.finetune_epoch + F - 1;
+      SW_CHECK(phase_name == "finetune" || cfg.train.finetune_epoch > 0,
+               "bench: train.finetune_epoch=0 has no pretraining phase; use --phase finetune");
+      const TrainPhase phase = train_phase(epoch, cfg.train.finetune_epoch, epochs, F, mc.extra_plan_step, mc.num_layers);
+      ModelConfig m = mc;
+      m.backbone.channels_last = var.channels_last;
+      set_cpu_caching_enabled(var.caching);
+      ops::set_cuda_kernels_enabled(var.kernels);
+      reset_peak(dev);
+      torch::manual_seed(static_cast<uint64_t>(cfg.seed));
+      SparseWorld model(m, cfg.data.input_size[0], cfg.data.input_size[1]);
+      model->to(dev);
+      if (var.channels_last) {
+        for (auto& p : model->parameters())
+          if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
+      }
+      model->train();
+      std::vector<torch::Tensor> params;
+      for (auto& p : model->parameters())
+        if (p.requires_grad()) params.push_back(p);
+      torch::optim::AdamW optimizer(params, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
+      TemporalScheduler sched(cfg.train.scheduling, caps, cfg.train.tass_distributed, {}, torch::kCPU);
+      std::vector<int64_t> stamps_vec = sched.assign();
+      double last_loss = 0;
+      auto step = [&]() {
+        if (phase.assign_every_iteration) stamps_vec = sched.assign();
+        const torch::Tensor stamps = stamps_tensor(stamps_vec, dev);
+        optimizer.zero_grad();
+        BatchGt gt = build_batch_gt(host, dev);
+        SampleBatch batch = to_device(host, dev);
+        SparseWorldInputs in;
+        in.images = batch.images;
+        in.ego2img = batch.ego2img;
+        in.ego_state = batch.ego_state;
+        in.stamps = stamps;
+        in.temporal_mask = phase.install_temporal_mask;
+        in.forecast_steps = phase.forecast_steps;
+        in.extra_plan_step = !phase.pretrain;
+        LossTerms loss;
+        {
+          compat::CudaAutocast ac(var.bf16 && dev.is_cuda(), at::kBFloat16);
+          SparseWorldOutput out = model->forward(in);
+          loss = sparse_world_loss(out, batch, gt, stamps, phase, m, loss_opts, cfg.train.loss.traj_weight, &sched);
+        }
+        loss.total.backward();
+        if (cfg.train.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, cfg.train.grad_clip);
+        optimizer.step();
+        last_loss = loss.total.item<double>();  // the trainer reads the loss every step too
+        sync(dev);
+      };
+      for (int64_t i = 0; i < o.warmup; ++i) step();
+      std::vector<double> ms;
+      for (int64_t i = 0; i < o.steps; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        step();
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      }
+      SW_CHECK(std::isfinite(last_loss), "bench train ", var.name, " ", phase_name, ": non-finite loss ", last_loss);
+      ModelBenchRow r;
+      r.name = var.name + " " + phase_name;
+      r.phase = phase_name;
+      r.precision = var.bf16 && dev.is_cuda() ? "bf16" : "fp32";
+      r.cuda_kernels = var.kernels && dev.is_cuda() && ops::cuda_ops_available();
+      r.channels_last = var.channels_last;
+      r.caching_cpu_allocator = var.caching;
+      double sum = 0;
+      for (double x : ms) sum += x;
+      r.mean_ms = sum / static_cast<double>(ms.size());
+      r.p50_ms = percentile(ms, 0.5);
+      r.p90_ms = percentile(ms, 0.9);
+      r.fps = 1000.0 * static_cast<double>(o.batch) / r.mean_ms;
+      r.peak_mem_mb = peak_mb(dev);
+      spdlog::info("bench train {}: {:.1f} ms per step, {:.2f} samples/s, loss {:.3f}, peak {:.0f} MB", r.name,
+                   r.mean_ms, r.fps, last_loss, r.peak_mem_mb);
+      rep.rows.push_back(r);
+    }
+  }
+  ops::set_cuda_kernels_enabled(true);
+  set_cpu_caching_enabled(true);
+  return rep;
+}
+
+}  // namespace sw
