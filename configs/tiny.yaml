@@ -4,13 +4,14 @@ _base_: sparseworld_r50_704x256.yaml
 work_dir: work_dirs/tiny
 model:
   embed_dims: 64
-  num_query: 96
+  num_query: 320              # current-frame queries x 32 points = 10,240 points: enough to cover the ~40k
+                              # ground voxels of a frame after closing (96 x 8 = 768 points could not: IoU <= 1.4 %)
   num_fu_query: [16, 16, 16, 16, 8, 8]
   num_frames: 3
   num_groups: 2
   num_points: 2
   num_layers: 3
-  num_refines: [1, 4, 8]
+  num_refines: [1, 8, 32]
   num_heads: 4
   ffn_dims: 128
   mixing_out_points: 8
@@ -25,8 +26,8 @@ data:
   input_size: [96, 256]
   num_workers: 2
 train:
-  epochs: 8
-  finetune_epoch: 3
+  epochs: 9
+  finetune_epoch: 6           # 300 pretraining steps, then 150 finetuning steps (forecast steps K = 1, 2, 3)
   batch_size: 1
   lr: 1.0e-3
   warmup_iters: 50

@@ -41,7 +41,10 @@ t0=$(date +%s)
 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
   -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
-cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}" "${KEEP_GOING[@]}" || [ ${#KEEP_GOING[@]} -gt 0 ]
+# SW_TARGETS="sparseworld test_train": build only these (e.g. a short device call), default everything
+TARGETS=()
+for t in ${SW_TARGETS:-}; do TARGETS+=(--target "$t"); done
+cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}" "${TARGETS[@]}" "${KEEP_GOING[@]}" || [ ${#KEEP_GOING[@]} -gt 0 ]
 t1=$(date +%s)
 echo "build_gpu: build took $((t1 - t0)) s"
 if [ "$RUN_TESTS" = 1 ]; then

@@ -20,6 +20,23 @@ inline const char* torch_version() { return TORCH_VERSION; }
 namespace sw::compat {
 
 /// bf16/fp16 autocast for CUDA regions (RAII). 1.13 and 2.x spell the switches differently.
+/// Whether CUDA autocast is on in this thread, and its dtype (the backward of a checkpointed block runs on an
+/// autograd thread where it is off, so the recompute restores what the forward saw).
+inline bool cuda_autocast_enabled() {
+#if SW_TORCH_VERSION_AT_LEAST(2, 4)
+  return at::autocast::is_autocast_enabled(at::kCUDA);
+#else
+  return at::autocast::is_enabled();
+#endif
+}
+inline at::ScalarType cuda_autocast_dtype() {
+#if SW_TORCH_VERSION_AT_LEAST(2, 4)
+  return at::autocast::get_autocast_dtype(at::kCUDA);
+#else
+  return at::autocast::get_autocast_gpu_dtype();
+#endif
+}
+
 class CudaAutocast {
  public:
   CudaAutocast(bool enabled, at::ScalarType dtype) : enabled_(enabled) {

@@ -1,6 +1,7 @@
 #include "models/resnet.h"
 
 #include "core/error.h"
+#include "core/torch_compat.h"
 
 namespace sw {
 
@@ -22,6 +23,8 @@ struct CheckpointedBlock : public torch::autograd::Function<CheckpointedBlock> {
                                torch::TensorList params) {
     ctx->saved_data["block"] = block_ptr;
     ctx->saved_data["n_params"] = static_cast<int64_t>(params.size());
+    ctx->saved_data["autocast"] = compat::cuda_autocast_enabled();
+    ctx->saved_data["autocast_dtype"] = static_cast<int64_t>(compat::cuda_autocast_dtype());
     ctx->save_for_backward({x});
     return reinterpret_cast<ResBlockImpl*>(block_ptr)->forward(x);
   }
@@ -36,6 +39,9 @@ struct CheckpointedBlock : public torch::autograd::Function<CheckpointedBlock> {
     torch::Tensor y;
     {
       torch::AutoGradMode enable(true);
+      // the recompute sees the autocast state of the forward (autograd threads start with autocast off)
+      compat::CudaAutocast autocast(ctx->saved_data["autocast"].toBool(),
+                                    static_cast<at::ScalarType>(ctx->saved_data["autocast_dtype"].toInt()));
       y = block->forward(x);
     }
     torch::autograd::variable_list wrt;

@@ -10,7 +10,8 @@ namespace nn = torch::nn;
 torch::Tensor build_temporal_mask(const torch::Tensor& stamps) {
   SW_CHECK(stamps.dim() == 1, "temporal mask: stamps must be (N,), got ", stamps.sizes());
   const auto later = stamps.unsqueeze(0) > stamps.unsqueeze(1);  // [i][j]: stamp(j) > stamp(i)
-  return torch::where(later, torch::full({}, -1e5), torch::zeros({})).to(torch::kFloat32);
+  // built on the stamps' device, without host constants (CUDA-graph capturable)
+  return torch::zeros(later.sizes(), stamps.options().dtype(torch::kFloat32)).masked_fill_(later, -1e5);
 }
 
 SelfAttentionImpl::SelfAttentionImpl(int64_t embed_dims, int64_t num_heads, double dropout,

@@ -119,7 +119,8 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   torch::NoGradGuard ng;
   Progress progress("eval " + split, n, 10, opts.progress);
   for (int64_t i = 0; i < n; ++i) {
-    LoadedSample s = dataset.get(static_cast<size_t>(i), 0);
+    const int64_t idx = n == static_cast<int64_t>(dataset.size()) ? i : i * static_cast<int64_t>(dataset.size()) / n;
+    LoadedSample s = dataset.get(static_cast<size_t>(idx), 0);
     SW_CHECK(s.occ.defined(), "sample ", s.token, " has no Occ3D GT (data.occ_root)");
     SparseWorldInputs in;
     in.images = s.images.unsqueeze(0).to(device);

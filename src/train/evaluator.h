@@ -19,7 +19,9 @@ struct EvalRunOptions {
   /// ({"<token>": [[x, y] x F]}, cumulative planned waypoints, current ego frame (x forward, y left), m): the
   /// prediction-folder contract shared with `infer`, read by `visualize`
   bool save_predictions = false;
-  int64_t max_samples = 0;           ///< 0 = all
+  /// 0 = all; else this many samples spread evenly over the split (sample i * size / N, in drive order), so that
+  /// a quick evaluation sees every scene instead of the first one
+  int64_t max_samples = 0;
   bool progress = true;
 };
 

@@ -207,7 +207,15 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
         head();
         sync(dev);
         graph.capture_begin();
-        graph_out = head();
+        try {
+          graph_out = head();
+        } catch (...) {
+          try {  // end the (invalidated) capture, or every later allocation fails while the stream captures
+            graph.capture_end();
+          } catch (...) {
+          }
+          throw;
+        }
         graph.capture_end();
         at::autocast::set_autocast_cache_enabled(true);
         step = [&]() {

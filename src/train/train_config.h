@@ -55,6 +55,7 @@ struct TrainConfig {
   int64_t max_iters_per_epoch = 0;       ///< 0 = whole epoch
   int64_t log_interval = 10;
   int64_t eval_interval = 0;             ///< epochs between evaluations (+ after the last), 0 = none
+  int64_t eval_max_samples = 0;          ///< evaluation hook: samples spread evenly over the split, 0 = all
   int64_t checkpoint_interval = 1;       ///< epochs between checkpoints
   int64_t keep_last = 3;
   int64_t max_bad_steps = 5;             ///< consecutive non-finite losses before stopping
@@ -79,6 +80,8 @@ struct TrainConfig {
     v.field("eval_interval", eval_interval,
             "epochs between evaluations on data.val_split while training, plus one after the last epoch (0 = none; "
             "run sparseworld eval)", cfg::at_least(0));
+    v.field("eval_max_samples", eval_max_samples,
+            "evaluation hook: this many samples spread evenly over data.val_split (0 = all)", cfg::at_least(0));
     v.field("checkpoint_interval", checkpoint_interval, "epochs between checkpoints", cfg::between(1, 100000));
     v.field("keep_last", keep_last, "checkpoints kept besides the best", cfg::between(1, 1000));
     v.field("max_bad_steps", max_bad_steps, "consecutive non-finite losses before stopping", cfg::between(1, 1000000));

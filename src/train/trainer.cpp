@@ -33,7 +33,7 @@ namespace fs = std::filesystem;
 bool config_change_allowed_on_resume(const std::string& key) {
   // bookkeeping that does not change what is computed
   static const char* kAllowed[] = {"work_dir", "data.num_workers", "data.prefetch", "train.log_interval",
-                                   "train.eval_interval", "train.checkpoint_interval", "train.keep_last",
+                                   "train.eval_interval", "train.eval_max_samples", "train.checkpoint_interval", "train.keep_last",
                                    "data.dataroot", "data.occ_root", "data.cache_index"};
   for (const char* a : kAllowed)
     if (key == a) return true;
@@ -388,6 +388,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         eo.out_dir = (work / ("eval_epoch_" + std::to_string(epoch + 1))).string();
         eo.checkpoint_name = "epoch " + std::to_string(epoch + 1) + " of " + cfg.work_dir;
         eo.progress = opts.progress;
+        eo.max_samples = cfg.train.eval_max_samples;
         EvalSummary es = evaluate_model(model, cfg, eo);
         std::map<std::string, double> vals;
         for (const auto& [k, v] : es.scalars)

@@ -20,7 +20,7 @@ def main():
     ap.add_argument("--device", default="cpu")
     a = ap.parse_args()
     dev = torch.device(a.device)
-    io = torch.load(a.io)
+    io = torch.load(a.io, weights_only=False)  # our own file (typed containers need the full unpickler on 2.6+)
     m = torch.jit.load(a.model, map_location=dev)
     m.eval()
     contract = json.loads(m.contract_json)

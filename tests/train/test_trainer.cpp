@@ -40,6 +40,9 @@ TEST(Trainer, ResumeIsBitExact) {
   test::TempDir a, b;
   TrainOptions o;
   o.progress = false;
+  // bit-exact on the CPU; CUDA's atomic scatter-adds (focal-loss and sampling backward) are not associative, so a
+  // resumed CUDA run matches only to float tolerance
+  o.device = "cpu";
   // run A: the whole schedule (3 epochs x 4 samples = 12 steps, pretrain + finetune) in one go
   Config ca = tiny_config(a / "run");
   auto ra = train(ca, o);
