@@ -26,8 +26,8 @@ data:
   input_size: [96, 256]
   num_workers: 2
 train:
-  epochs: 9
-  finetune_epoch: 6           # 300 pretraining steps, then 150 finetuning steps (forecast steps K = 1, 2, 3)
+  epochs: 10
+  finetune_epoch: 4           # 200 pretraining steps, then 300 finetuning steps (forecast steps K = 1 .. 6)
   batch_size: 1
   lr: 1.0e-3
   warmup_iters: 50

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on a fresh machine, on the embedded synthetic default:
 #   install what is missing -> build -> generate the synthetic world (nuScenes + Occ3D layout) ->
-#   train configs/tiny.yaml (progress display) -> evaluate on the held-out synthetic scenes -> metrics.json.
+#   train configs/tiny.yaml (progress display) -> learning-curve PNG -> evaluate on the held-out synthetic scenes -> metrics.json.
 #   -> pictures (BEV + cameras per sample, GIF of the drive).
 # Environment knobs: SW_DEMO_SCENES (8), SW_DEMO_SAMPLES (40), SW_DEMO_EPOCHS (config), SW_DEMO_DATA (data/synth),
 #   SW_DEMO_VIS_SAMPLES (28: pictures of the first held-out scene).
@@ -30,6 +30,8 @@ fi
 echo "demo: training configs/tiny.yaml into $WORK"
 "$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" --resume auto
 CKPT="$(ls -t "$WORK"/checkpoints/epoch_*.pt | head -1)"
+"$BIN" plot --log "$WORK/metrics.jsonl" --out "$WORK/curves.png"
+echo "demo: learning curves in $WORK/curves.png"
 
 echo "demo: evaluating $CKPT on the held-out synthetic scenes"
 "$BIN" eval --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" \

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 
 #include "core/error.h"
@@ -113,6 +114,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   ForecastOccEvaluator ev(cfg.eval.horizons), copy_baseline(cfg.eval.horizons);
   std::map<int64_t, std::vector<int64_t>> gt_hist;
   for (auto h : cfg.eval.horizons) gt_hist[h].assign(kOccNumClasses, 0);
+  std::map<int64_t, int64_t> pred_occupied;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
   std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json)
   model->eval();
@@ -144,6 +146,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       auto gt = s.occ[h];
       ev.add(h, gt, pred[h], {}, s.token);
       copy_baseline.add(h, gt, pred[0], {}, s.token);
+      pred_occupied[h] += (pred[h] != kOccNumClasses - 1).sum().item<int64_t>();
       auto counts = torch::bincount(gt.reshape({-1}).to(torch::kLong), {}, kOccNumClasses);
       auto* c = counts.data_ptr<int64_t>();
       for (int64_t j = 0; j < kOccNumClasses; ++j) gt_hist[h][j] += c[j];
@@ -186,6 +189,10 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["baseline_all_free/iou/" + key] = free_iou;
     sum.scalars["baseline_most_frequent/miou/" + key] = mf_miou;
     sum.scalars["baseline_most_frequent/iou/" + key] = mf_iou;
+    // mean occupied voxels per sample, predicted and GT
+    sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_occupied[h]) / static_cast<double>(n);
+    sum.scalars["occupied_voxels/gt/" + key] =
+        static_cast<double>(std::accumulate(gt_hist[h].begin(), gt_hist[h].end() - 1, int64_t(0))) / static_cast<double>(n);
   }
   sum.scalars["miou/avg"] = ev.average_miou();
   sum.scalars["iou/avg"] = ev.average_iou();
@@ -226,6 +233,14 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   }
   spdlog::info("eval: {} samples of '{}': mIoU 0s {:.2f}, IoU 0s {:.2f}, mIoU avg {:.2f}", n, split,
                100 * sum.scalars["miou/0s"], 100 * sum.scalars["iou/0s"], 100 * sum.scalars["miou/avg"]);
+  std::string occ_line;
+  for (auto h : cfg.eval.horizons) {
+    std::string key = horizon_label(h);
+    key.erase(std::remove(key.begin(), key.end(), ' '), key.end());
+    occ_line += fmt::format("{}{} {:.0f}/{:.0f}", occ_line.empty() ? "" : ", ", key,
+                            sum.scalars["occupied_voxels/pred/" + key], sum.scalars["occupied_voxels/gt/" + key]);
+  }
+  spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
   return sum;
 }
 

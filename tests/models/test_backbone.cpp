@@ -4,6 +4,7 @@
 
 #include <set>
 
+#include "core/torch_compat.h"
 #include "models/fpn.h"
 #include "models/resnet.h"
 
@@ -114,6 +115,46 @@ TEST(ResNet, CheckpointingIsNumericallyIdentical) {
     ++compared;
   }
   EXPECT_GT(compared, 30);
+}
+
+// bf16 autocast on CUDA: the backward's recompute runs on an autograd thread (autocast off there) and must see the
+// forward's autocast state, or its convolutions get bf16 inputs with fp32 weights.
+TEST(ResNet, CheckpointingUnderCudaAutocastMatchesPlain) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "needs a CUDA device (autocast applies to CUDA only)";
+  torch::manual_seed(1);
+  ResNet plain(ResNetOptions().depth(18).with_cp(false));
+  ResNet cp(ResNetOptions().depth(18).with_cp(true));
+  plain->to(torch::kCUDA);
+  cp->to(torch::kCUDA);
+  {
+    torch::NoGradGuard ng;
+    auto src = plain->named_parameters();
+    for (auto& p : cp->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  plain->train();
+  cp->train();
+  auto x = torch::randn({2, 3, 32, 64}, torch::kCUDA);
+  auto loss = [&x](ResNet& m) {
+    compat::CudaAutocast ac(true, at::kBFloat16);
+    auto o = m(x);
+    torch::Tensor s = torch::zeros({}, x.options());
+    for (const auto& t : o) s = s + t.to(torch::kFloat).square().mean();
+    return s;
+  };
+  auto lp = loss(plain);
+  auto lc = loss(cp);
+  EXPECT_NEAR(lp.item<double>(), lc.item<double>(), 1e-3 * std::abs(lp.item<double>()));
+  lp.backward();
+  ASSERT_NO_THROW(lc.backward());
+  auto gp = plain->named_parameters();
+  for (auto& p : cp->named_parameters()) {
+    if (!p.value().requires_grad()) continue;
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    const auto& ref = gp[p.key()].grad();
+    EXPECT_EQ(p.value().grad().scalar_type(), torch::kFloat) << p.key();
+    EXPECT_LE((p.value().grad() - ref).abs().max().item<double>(), 2e-2 * ref.abs().max().item<double>() + 1e-5)
+        << p.key();
+  }
 }
 
 TEST(FPN, TopDownNearestToExactSizeAndInit) {

@@ -353,9 +353,10 @@ TEST(TassShow, SummarisesMatrixAndAssignment) {
 }
 
 TEST(TassCli, ShowReadsATrainingCheckpoint) {
-  // the tiny config's capacities [96, 16, 16, 16, 16, 8, 8]; M = ones except rows 100..115 with 50 in column 3
+  // capacities [96, 16, 16, 16, 16, 8, 8] (the tiny config's future queries); M = ones except rows 100..115 with 50
+  // in column 3
   test::TempDir dir;
-  const Config cfg = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml");
+  const Config cfg = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml", {"model.num_query=96"});
   torch::Tensor m = torch::ones({176, 7}, torch::kLong);
   m.narrow(0, 100, 16).select(1, 3).fill_(50);
   const auto manual = assign_manual({96, 16, 16, 16, 16, 8, 8});

@@ -104,6 +104,12 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_GE(s.scalars.at("iou/0s"), 0.0);
   EXPECT_LE(s.scalars.at("iou/0s"), 1.0);
   EXPECT_EQ(s.scalars.at("baseline_all_free/iou/0s"), 0.0);
+  // the "most frequent class everywhere" IoU is the occupied fraction of the grid: both count the same GT voxels
+  const double grid = 200.0 * 200.0 * 16.0;
+  EXPECT_NEAR(s.scalars.at("occupied_voxels/gt/0s"), s.scalars.at("baseline_most_frequent/iou/0s") * grid, 1e-6 * grid);
+  EXPECT_GT(s.scalars.at("occupied_voxels/gt/0s"), 0.0);
+  EXPECT_GE(s.scalars.at("occupied_voxels/pred/1s"), 0.0);
+  EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
 }
 
 }  // namespace
