@@ -145,26 +145,24 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
       in.stamp_rows = &stamp_rows;
       return in;
     };
+    // the evaluator's outputs of one forward: per sample the current grid and F forecast grids, then the
+    // cumulative trajectory
+    auto outputs = [&](const SparseWorldOutput& out) {
+      std::vector<torch::Tensor> res;
+      for (int64_t b = 0; b < o.batch && o.with_voxelize; ++b) {
+        res.push_back(voxelize_occupancy(out.layer_logits.back()[b].index_select(0, current_rows),
+                                         out.layer_points.back()[b].index_select(0, current_rows), vox));
+        for (int64_t k = 1; k <= F; ++k)
+          res.push_back(voxelize_occupancy(out.forecasts[k - 1].logits[b], out.forecasts[k - 1].points[b], vox));
+      }
+      res.push_back(torch::cumsum(out.traj, 1));
+      return res;
+    };
     auto one = [&]() {
       compat::CudaAutocast ac(var.bf16 && dev.is_cuda(), at::kBFloat16);
       SparseWorldInputs in = inputs();
-      SparseWorldOutput out;
-      if (!var.streaming) {
-        out = model->forward(in);
-      } else {
-        out = model->forward_head(model->to_kernel_layout(streamed_levels(), o.batch), in);
-      }
-      if (o.with_voxelize) {
-        for (int64_t b = 0; b < o.batch; ++b) {
-          voxelize_occupancy(out.layer_logits.back()[b].index_select(0, current_rows),
-                             out.layer_points.back()[b].index_select(0, current_rows), vox);
-          for (int64_t k = 1; k <= F; ++k) {
-            const auto& f = out.forecasts[k - 1];
-            voxelize_occupancy(f.logits[b], f.points[b], vox);
-          }
-        }
-      }
-      torch::cumsum(out.traj, 1);
+      outputs(var.streaming ? model->forward_head(model->to_kernel_layout(streamed_levels(), o.batch), in)
+                            : model->forward(in));
       sync(dev);
     };
     std::function<void()> step = one;
@@ -186,16 +184,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     auto head = [&]() {
       compat::CudaAutocast ac(var.bf16, at::kBFloat16);
       SparseWorldInputs in = inputs();
-      auto out = model->forward_head(model->to_kernel_layout(static_levels, o.batch), in);
-      std::vector<torch::Tensor> res;
-      for (int64_t b = 0; b < o.batch && o.with_voxelize; ++b) {
-        res.push_back(voxelize_occupancy(out.layer_logits.back()[b].index_select(0, current_rows),
-                                         out.layer_points.back()[b].index_select(0, current_rows), vox));
-        for (int64_t k = 1; k <= F; ++k)
-          res.push_back(voxelize_occupancy(out.forecasts[k - 1].logits[b], out.forecasts[k - 1].points[b], vox));
-      }
-      res.push_back(torch::cumsum(out.traj, 1));
-      return res;
+      return outputs(model->forward_head(model->to_kernel_layout(static_levels, o.batch), in));
     };
     if (var.graph && dev.is_cuda()) {
       try {
