@@ -108,7 +108,8 @@ void draw_panel(cv::Mat& img, const cv::Rect& area, const std::string& title, co
     y1 += 0.5;
   }
   const double pad = 0.05 * (y1 - y0);
-  y0 -= pad;
+  // a linear axis of non-negative values (the learning rate, IoUs) does not pad below zero
+  y0 = !log_y && y0 >= 0 ? std::max(0.0, y0 - pad) : y0 - pad;
   y1 += pad;
   if (x1 - x0 < 1e-9) x1 = x0 + 1;
   auto px = [&](double x) { return plot.x + static_cast<int>(std::lround((x - x0) / (x1 - x0) * plot.width)); };
