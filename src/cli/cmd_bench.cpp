@@ -55,7 +55,7 @@ int run_loader(BenchArgs& a) {
   return 0;
 }
 
-// ---- mode: infer ----------------------------------------------------------------------------------
+// ---- modes: infer, train ------------------------------------------------------------------------
 void add_model_options(CLI::App& app, BenchArgs& a) {
   app.add_option("--device", a.model.device, "[infer, train] cpu, cuda or auto")->capture_default_str();
   app.add_option("--steps", a.model.steps, "[infer, train] timed iterations per variant")->capture_default_str()
@@ -70,24 +70,18 @@ void add_model_options(CLI::App& app, BenchArgs& a) {
       ->capture_default_str()->check(CLI::IsMember({"pretrain", "finetune", "both"}));
 }
 
-int run_infer(BenchArgs& a) {
+// infer and train share everything but the benchmark function
+int run_model_bench(BenchArgs& a, sw::ModelBenchReport (*bench)(const sw::Config&, const sw::ModelBenchOptions&)) {
   sw::Config cfg = sw::load_config(a.config.paths, a.config.overrides);
   if (!a.variants.empty()) a.model.variants = sw::split(a.variants, ',');
-  sw::ModelBenchReport r = sw::run_infer_bench(cfg, a.model);
+  sw::ModelBenchReport r = bench(cfg, a.model);
   std::cerr << r.table();
   std::cout << r.json() << std::endl;
   return 0;
 }
 
-// ---- mode: train ----------------------------------------------------------------------------------
-int run_train(BenchArgs& a) {
-  sw::Config cfg = sw::load_config(a.config.paths, a.config.overrides);
-  if (!a.variants.empty()) a.model.variants = sw::split(a.variants, ',');
-  sw::ModelBenchReport r = sw::run_train_bench(cfg, a.model);
-  std::cerr << r.table();
-  std::cout << r.json() << std::endl;
-  return 0;
-}
+int run_infer(BenchArgs& a) { return run_model_bench(a, sw::run_infer_bench); }
+int run_train(BenchArgs& a) { return run_model_bench(a, sw::run_train_bench); }
 
 // ---- dispatch -------------------------------------------------------------------------------------
 const std::map<std::string, std::function<int(BenchArgs&)>>& modes() {

@@ -42,4 +42,10 @@ SampleBatch collate(const std::vector<LoadedSample>& samples) {
   return b;
 }
 
+SampleBatch model_inputs_to(SampleBatch b, const torch::Device& d) {
+  for (torch::Tensor* t : {&b.images, &b.ego2img, &b.ego_state})
+    if (t->defined()) *t = t->to(d, /*non_blocking=*/true);
+  return b;
+}
+
 }  // namespace sw

@@ -42,4 +42,8 @@ struct SampleBatch {
 /// are stacked only when every sample defines them. Throws sw::Error on a shape mismatch.
 SampleBatch collate(const std::vector<LoadedSample>& samples);
 
+/// The batch with the model's inputs (images, ego2img, ego_state) on `d` (non-blocking copies); the other fields
+/// stay where they are (the losses move what they need).
+SampleBatch model_inputs_to(SampleBatch b, const torch::Device& d);
+
 }  // namespace sw

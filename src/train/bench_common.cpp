@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/strings.h"
+#include "core/torch_compat.h"
 
 #ifdef SW_WITH_CUDA
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -135,6 +137,68 @@ torch::Device resolve_device(const std::string& name) {
   const bool want_cuda = name == "cuda" || (name == "auto" && torch::cuda::is_available());
   if (want_cuda && !torch::cuda::is_available()) SW_THROW(ConfigError, "bench: --device cuda but no CUDA device");
   return want_cuda ? torch::Device(torch::kCUDA, 0) : torch::Device(torch::kCPU);
+}
+
+void check_variant_names(const std::vector<std::string>& requested, const std::vector<std::string>& known,
+                         const torch::Device& d, const std::string& what) {
+  for (const auto& name : requested)
+    if (std::find(known.begin(), known.end(), name) == known.end())
+      SW_THROW(ConfigError, "bench: unknown ", what, " variant '", name, "' for ", d, " (known: ", join(known, ", "), ")");
+}
+
+bool variant_selected(const std::vector<std::string>& requested, const std::string& name) {
+  return requested.empty() || std::find(requested.begin(), requested.end(), name) != requested.end();
+}
+
+ModelBenchReport begin_report(const Config& cfg, const ModelBenchOptions& o, const torch::Device& d,
+                              const std::string& mode) {
+  ModelBenchReport rep;
+  rep.mode = mode;
+  rep.device_name = device_name(d);
+  rep.torch_version = compat::torch_version();
+  rep.cuda_version = cuda_runtime_version();
+  rep.config_hash = config_hash(cfg);
+  rep.batch = o.batch;
+  rep.images_per_sample = cfg.model.num_frames * cfg.model.num_views;
+  rep.queries = cfg.model.total_queries();
+  std::tie(rep.card_bf16_tflops, rep.card_copy_gbps) = measure_card(d);
+  return rep;
+}
+
+RandomInputs random_inputs(const Config& cfg, int64_t batch) {
+  const ModelConfig& mc = cfg.model;
+  const int64_t t = mc.num_frames, v = mc.num_views, h = cfg.data.input_size[0], w = cfg.data.input_size[1];
+  RandomInputs in;
+  in.images = torch::randn({batch, t * v, 3, h, w});
+  in.ego2img = camera_rig(v, t, h, w).unsqueeze(0).expand({batch, t * v, 4, 4}).contiguous();
+  in.ego_state = torch::randn({batch, mc.ego_state_dim}) * 0.5;
+  return in;
+}
+
+void conv_weights_channels_last(torch::nn::Module& m) {
+  for (auto& p : m.parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
+}
+
+std::vector<double> time_calls(const std::function<void()>& call, int64_t warmup, int64_t steps) {
+  for (int64_t i = 0; i < warmup; ++i) call();
+  std::vector<double> ms;
+  for (int64_t i = 0; i < steps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    call();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return ms;
+}
+
+void set_timing(ModelBenchRow& r, const std::vector<double>& ms, int64_t batch, const torch::Device& d) {
+  double sum = 0;
+  for (double x : ms) sum += x;
+  r.mean_ms = sum / static_cast<double>(ms.size());
+  r.p50_ms = percentile(ms, 0.5);
+  r.p90_ms = percentile(ms, 0.9);
+  r.fps = 1000.0 * static_cast<double>(batch) / r.mean_ms;
+  r.peak_mem_mb = peak_mb(d);
 }
 
 }  // namespace bench

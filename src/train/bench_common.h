@@ -3,9 +3,13 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "core/config.h"
+#include "train/model_bench.h"
 
 namespace sw {
 namespace bench {
@@ -36,6 +40,41 @@ std::pair<double, double> measure_card(const torch::Device& d);
 
 /// Resolves "cpu" | "cuda" | "auto"; throws ConfigError for other names or cuda without a device.
 torch::Device resolve_device(const std::string& name);
+
+/// Throws ConfigError naming the first of `requested` that is not in `known` ("bench: unknown <what> variant").
+void check_variant_names(const std::vector<std::string>& requested, const std::vector<std::string>& known,
+                         const torch::Device& d, const std::string& what);
+
+/// The names of a variant table (anything with a `name` member).
+template <class V>
+std::vector<std::string> variant_names(const std::vector<V>& variants) {
+  std::vector<std::string> names;
+  for (const auto& v : variants) names.push_back(v.name);
+  return names;
+}
+
+/// Whether variant `name` runs: every one when nothing was requested, else the requested ones.
+bool variant_selected(const std::vector<std::string>& requested, const std::string& name);
+
+/// A report with the header filled: mode, device, versions, config hash, batch, images per sample, queries and
+/// the card's measured rates (measure_card).
+ModelBenchReport begin_report(const Config& cfg, const ModelBenchOptions& o, const torch::Device& d, const std::string& mode);
+
+/// Random model inputs of `batch` samples on the CPU (drawn in this order from the global generator): images
+/// (B, T*V, 3, H, W) ~ N(0, 1), ego2img (B, T*V, 4, 4) of camera_rig, ego_state (B, ego_state_dim) ~ N(0, 0.25).
+struct RandomInputs {
+  torch::Tensor images, ego2img, ego_state;
+};
+RandomInputs random_inputs(const Config& cfg, int64_t batch);
+
+/// Conv weights in channels-last memory format, as Module.to(memory_format=channels_last) does.
+void conv_weights_channels_last(torch::nn::Module& m);
+
+/// `warmup` untimed calls, then `steps` timed ones (ms each).
+std::vector<double> time_calls(const std::function<void()>& call, int64_t warmup, int64_t steps);
+
+/// mean / p50 / p90 of `ms`, fps = batch per mean latency, peak memory of `d`.
+void set_timing(ModelBenchRow& r, const std::vector<double>& ms, int64_t batch, const torch::Device& d);
 
 }  // namespace bench
 }  // namespace sw

@@ -59,42 +59,25 @@ std::vector<Variant> all_variants(bool cuda) {
 }  // namespace
 
 std::vector<std::string> infer_bench_variants(const std::string& device_type) {
-  std::vector<std::string> names;
-  for (const auto& v : all_variants(device_type == "cuda")) names.push_back(v.name);
-  return names;
+  return variant_names(all_variants(device_type == "cuda"));
 }
 
 ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& o) {
   const torch::Device dev = resolve_device(o.device);
   const bool want_cuda = dev.is_cuda();
+  check_variant_names(o.variants, infer_bench_variants(want_cuda ? "cuda" : "cpu"), dev, "infer");
   std::vector<Variant> variants;
-  for (const auto& v : all_variants(want_cuda)) {
-    if (o.variants.empty() || std::find(o.variants.begin(), o.variants.end(), v.name) != o.variants.end())
-      variants.push_back(v);
-  }
-  for (const auto& name : o.variants) {
-    const auto known = infer_bench_variants(want_cuda ? "cuda" : "cpu");
-    if (std::find(known.begin(), known.end(), name) == known.end())
-      SW_THROW(ConfigError, "bench: unknown variant '", name, "' for ", dev, " (known: ", join(known, ", "), ")");
-  }
+  for (const auto& v : all_variants(want_cuda))
+    if (variant_selected(o.variants, v.name)) variants.push_back(v);
 
-  ModelBenchReport rep;
-  rep.device_name = device_name(dev);
-  rep.torch_version = compat::torch_version();
-  rep.cuda_version = cuda_runtime_version();
-  rep.config_hash = config_hash(cfg_in);
-  rep.batch = o.batch;
+  ModelBenchReport rep = begin_report(cfg_in, o, dev, "infer");
   const ModelConfig& mc = cfg_in.model;
   const int64_t t = mc.num_frames, v = mc.num_views, h = cfg_in.data.input_size[0], w = cfg_in.data.input_size[1];
   const int64_t F = mc.num_future_frames();
-  rep.images_per_sample = t * v;
-  std::tie(rep.card_bf16_tflops, rep.card_copy_gbps) = measure_card(dev);
-  rep.queries = mc.total_queries();
 
   torch::manual_seed(0);
-  const torch::Tensor images = torch::randn({o.batch, t * v, 3, h, w}).to(dev);
-  const torch::Tensor ego2img = camera_rig(v, t, h, w).unsqueeze(0).expand({o.batch, t * v, 4, 4}).contiguous().to(dev);
-  const torch::Tensor ego_state = (torch::randn({o.batch, mc.ego_state_dim}) * 0.5).to(dev);
+  const RandomInputs host = random_inputs(cfg_in, o.batch);
+  const torch::Tensor images = host.images.to(dev), ego2img = host.ego2img.to(dev), ego_state = host.ego_state.to(dev);
   std::vector<int64_t> caps{mc.num_query};
   for (auto k : mc.num_fu_query) caps.push_back(k);
   const torch::Tensor stamps = stamps_tensor(TemporalScheduler("manual", caps).assign(), dev);
@@ -110,10 +93,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     SparseWorld model(m, h, w);
     model->to(dev);
     model->eval();
-    if (var.channels_last) {  // conv weights in channels-last too, as Module.to(memory_format=...) does
-      for (auto& p : model->parameters())
-        if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
-    }
+    if (var.channels_last) conv_weights_channels_last(*model);
     torch::NoGradGuard ng;
     reset_peak(dev);
     // the frame cache: per level, (B*V, D, H_l, W_l) maps of the T-1 previous frames (newest first)
@@ -222,13 +202,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
       }
     }
 #endif
-    for (int64_t i = 0; i < o.warmup; ++i) step();
-    std::vector<double> ms;
-    for (int64_t i = 0; i < o.steps; ++i) {
-      const auto t0 = std::chrono::steady_clock::now();
-      step();
-      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    }
+    const std::vector<double> ms = time_calls(step, o.warmup, o.steps);
     ModelBenchRow r;
     r.name = var.name;
     r.precision = var.bf16 && dev.is_cuda() ? "bf16" : "fp32";
@@ -238,13 +212,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     r.caching_cpu_allocator = var.caching;
     r.graph = var.graph && dev.is_cuda() && note.empty();
     r.note = note;
-    double sum = 0;
-    for (double x : ms) sum += x;
-    r.mean_ms = sum / static_cast<double>(ms.size());
-    r.p50_ms = percentile(ms, 0.5);
-    r.p90_ms = percentile(ms, 0.9);
-    r.fps = 1000.0 * static_cast<double>(o.batch) / r.mean_ms;
-    r.peak_mem_mb = peak_mb(dev);
+    set_timing(r, ms, o.batch, dev);
     spdlog::info("bench infer {}: {:.1f} ms mean, {:.2f} FPS", r.name, r.mean_ms, r.fps);
     rep.rows.push_back(r);
   }

@@ -9,6 +9,18 @@
 
 namespace sw {
 
+SparseWorldInputs train_step_inputs(const SampleBatch& batch, const torch::Tensor& stamps, const TrainPhase& phase) {
+  SparseWorldInputs in;
+  in.images = batch.images;
+  in.ego2img = batch.ego2img;
+  in.ego_state = batch.ego_state;
+  in.stamps = stamps;
+  in.temporal_mask = phase.install_temporal_mask;
+  in.forecast_steps = phase.forecast_steps;
+  in.extra_plan_step = !phase.pretrain;
+  return in;
+}
+
 BatchGt build_batch_gt(const SampleBatch& batch, const torch::Device& device) {
   SW_CHECK(batch.occ.defined(), "training needs Occ3D GT: the batch has no occupancy grids (is data.occ_root right?)");
   BatchGt gt;

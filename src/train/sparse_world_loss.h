@@ -59,6 +59,10 @@ struct GlobalNormalizer {
 PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets, const PointSetLossOptions& opts,
                                          const GlobalNormalizer& norm);
 
+/// The forward inputs of one training step: the batch's model inputs (already on the device), the stamps in use,
+/// and what the phase asks for (temporal mask in finetuning, K forecast steps, the extra planning step).
+SparseWorldInputs train_step_inputs(const SampleBatch& batch, const torch::Tensor& stamps, const TrainPhase& phase);
+
 /// All terms for one forward output. `stamps` (N,) int64 are the stamps the forward used; `scheduler`
 /// (may be null) receives the TASS statistics of init points + the first phase.stats_decoder_layers layers;
 /// `norm` (may be null: one process) makes the averages global over data-parallel ranks.

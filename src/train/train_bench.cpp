@@ -2,7 +2,6 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <chrono>
 #include <random>
 
 #include "core/cpu_allocator.h"
@@ -74,14 +73,13 @@ torch::Tensor synthetic_occ(int64_t batch, int64_t frames, uint64_t seed) {
 }
 
 SampleBatch synthetic_batch(const Config& cfg, int64_t batch) {
-  const ModelConfig& mc = cfg.model;
-  const int64_t t = mc.num_frames, v = mc.num_views, h = cfg.data.input_size[0], w = cfg.data.input_size[1];
-  const int64_t F = mc.num_future_frames();
+  const int64_t F = cfg.model.num_future_frames();
+  const RandomInputs in = random_inputs(cfg, batch);
   SampleBatch s;
-  s.images = torch::randn({batch, t * v, 3, h, w});
-  s.ego2img = camera_rig(v, t, h, w).unsqueeze(0).expand({batch, t * v, 4, 4}).contiguous();
+  s.images = in.images;
+  s.ego2img = in.ego2img;
+  s.ego_state = in.ego_state;
   s.ego2lidar = torch::eye(4).unsqueeze(0).expand({batch, 4, 4}).contiguous();
-  s.ego_state = torch::randn({batch, mc.ego_state_dim}) * 0.5;
   s.traj = torch::zeros({batch, F, 2});
   s.traj.select(2, 1).fill_(0.4 * kShiftPerStep);  // LiDAR frame: y forward
   s.traj_mask = torch::ones({batch, F});
@@ -95,45 +93,24 @@ SampleBatch synthetic_batch(const Config& cfg, int64_t batch) {
   return s;
 }
 
-SampleBatch to_device(const SampleBatch& b, const torch::Device& d) {
-  SampleBatch o = b;
-  for (torch::Tensor* t : {&o.images, &o.ego2img, &o.ego2lidar, &o.ego_state, &o.traj, &o.traj_mask, &o.fut2cur})
-    if (t->defined()) *t = t->to(d, /*non_blocking=*/true);
-  return o;
-}
-
 }  // namespace
 
 std::vector<std::string> train_bench_variants(const std::string& device_type) {
-  std::vector<std::string> names;
-  for (const auto& v : train_variants(device_type == "cuda")) names.push_back(v.name);
-  return names;
+  return variant_names(train_variants(device_type == "cuda"));
 }
 
 ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) {
   const torch::Device dev = resolve_device(o.device);
-  const auto known = train_bench_variants(dev.is_cuda() ? "cuda" : "cpu");
-  for (const auto& name : o.variants)
-    if (std::find(known.begin(), known.end(), name) == known.end())
-      SW_THROW(ConfigError, "bench: unknown train variant '", name, "' for ", dev, " (known: ", join(known, ", "), ")");
+  check_variant_names(o.variants, train_bench_variants(dev.is_cuda() ? "cuda" : "cpu"), dev, "train");
   if (o.phase != "pretrain" && o.phase != "finetune" && o.phase != "both")
     SW_THROW(ConfigError, "bench: --phase must be pretrain, finetune or both, got '", o.phase, "'");
   std::vector<std::string> phases;
   if (o.phase != "finetune") phases.push_back("pretrain");
   if (o.phase != "pretrain") phases.push_back("finetune");
 
-  ModelBenchReport rep;
-  rep.mode = "train";
-  rep.device_name = device_name(dev);
-  rep.torch_version = compat::torch_version();
-  rep.cuda_version = cuda_runtime_version();
-  rep.config_hash = config_hash(cfg);
-  rep.batch = o.batch;
+  ModelBenchReport rep = begin_report(cfg, o, dev, "train");
   const ModelConfig& mc = cfg.model;
   const int64_t F = mc.num_future_frames();
-  rep.images_per_sample = mc.num_frames * mc.num_views;
-  rep.queries = mc.total_queries();
-  std::tie(rep.card_bf16_tflops, rep.card_copy_gbps) = measure_card(dev);
 
   torch::manual_seed(static_cast<uint64_t>(cfg.seed));
   const SampleBatch host = synthetic_batch(cfg, o.batch);
@@ -143,7 +120,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
   const int64_t epochs = std::max(cfg.train.epochs, cfg.train.finetune_epoch + F);
 
   for (const auto& var : train_variants(dev.is_cuda())) {
-    if (!o.variants.empty() && std::find(o.variants.begin(), o.variants.end(), var.name) == o.variants.end()) continue;
+    if (!variant_selected(o.variants, var.name)) continue;
     for (const auto& phase_name : phases) {
       // the first pretraining epoch, or the first finetuning epoch of the full curriculum (K = F)
       const int64_t epoch = phase_name == "pretrain" ? 0 : cfg.train.finetune_epoch + F - 1;
@@ -158,10 +135,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       torch::manual_seed(static_cast<uint64_t>(cfg.seed));
       SparseWorld model(m, cfg.data.input_size[0], cfg.data.input_size[1]);
       model->to(dev);
-      if (var.channels_last) {
-        for (auto& p : model->parameters())
-          if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
-      }
+      if (var.channels_last) conv_weights_channels_last(*model);
       model->train();
       std::vector<torch::Tensor> params;
       for (auto& p : model->parameters())
@@ -175,15 +149,8 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
         const torch::Tensor stamps = stamps_tensor(stamps_vec, dev);
         optimizer.zero_grad();
         BatchGt gt = build_batch_gt(host, dev);
-        SampleBatch batch = to_device(host, dev);
-        SparseWorldInputs in;
-        in.images = batch.images;
-        in.ego2img = batch.ego2img;
-        in.ego_state = batch.ego_state;
-        in.stamps = stamps;
-        in.temporal_mask = phase.install_temporal_mask;
-        in.forecast_steps = phase.forecast_steps;
-        in.extra_plan_step = !phase.pretrain;
+        SampleBatch batch = model_inputs_to(host, dev);
+        const SparseWorldInputs in = train_step_inputs(batch, stamps, phase);
         LossTerms loss;
         {
           compat::CudaAutocast ac(var.bf16 && dev.is_cuda(), at::kBFloat16);
@@ -196,13 +163,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
         last_loss = loss.total.item<double>();  // the trainer reads the loss every step too
         sync(dev);
       };
-      for (int64_t i = 0; i < o.warmup; ++i) step();
-      std::vector<double> ms;
-      for (int64_t i = 0; i < o.steps; ++i) {
-        const auto t0 = std::chrono::steady_clock::now();
-        step();
-        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      }
+      const std::vector<double> ms = time_calls(step, o.warmup, o.steps);
       SW_CHECK(std::isfinite(last_loss), "bench train ", var.name, " ", phase_name, ": non-finite loss ", last_loss);
       ModelBenchRow r;
       r.name = var.name + " " + phase_name;
@@ -211,13 +172,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       r.cuda_kernels = var.kernels && dev.is_cuda() && ops::cuda_ops_available();
       r.channels_last = var.channels_last;
       r.caching_cpu_allocator = var.caching;
-      double sum = 0;
-      for (double x : ms) sum += x;
-      r.mean_ms = sum / static_cast<double>(ms.size());
-      r.p50_ms = percentile(ms, 0.5);
-      r.p90_ms = percentile(ms, 0.9);
-      r.fps = 1000.0 * static_cast<double>(o.batch) / r.mean_ms;
-      r.peak_mem_mb = peak_mb(dev);
+      set_timing(r, ms, o.batch, dev);
       spdlog::info("bench train {}: {:.1f} ms per step, {:.2f} samples/s, loss {:.3f}, peak {:.0f} MB", r.name,
                    r.mean_ms, r.fps, last_loss, r.peak_mem_mb);
       rep.rows.push_back(r);

@@ -79,16 +79,6 @@ torch::Device pick_device(const std::string& name, const DistEnv& env) {
   return torch::kCPU;
 }
 
-SampleBatch to_device(SampleBatch b, const torch::Device& d) {
-  auto mv = [&](torch::Tensor& t) {
-    if (t.defined()) t = t.to(d, /*non_blocking=*/true);
-  };
-  mv(b.images);
-  mv(b.ego2img);
-  mv(b.ego_state);
-  return b;
-}
-
 class JsonlLog {
  public:
   explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
@@ -290,15 +280,8 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
                  " (every sample of the remaining batches was skipped as corrupt?)");
         SampleBatch batch = std::move(*next);
         BatchGt gt = build_batch_gt(batch, device);
-        SampleBatch dev = to_device(batch, device);
-        SparseWorldInputs in;
-        in.images = dev.images;
-        in.ego2img = dev.ego2img;
-        in.ego_state = dev.ego_state;
-        in.stamps = stamps;
-        in.temporal_mask = phase.install_temporal_mask;
-        in.forecast_steps = phase.forecast_steps;
-        in.extra_plan_step = !phase.pretrain;
+        SampleBatch dev = model_inputs_to(batch, device);
+        const SparseWorldInputs in = train_step_inputs(dev, stamps, phase);
         LossTerms loss;
         {
           compat::CudaAutocast autocast(cfg.train.precision == "bf16", at::kBFloat16);
