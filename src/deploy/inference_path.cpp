@@ -45,16 +45,7 @@ torch::Tensor voxelize_traceable(const torch::Tensor& logits, const torch::Tenso
   SW_CHECK(logits.dim() == 3 && logits.size(2) == opts.num_classes() && thresholds.numel() == opts.num_classes(),
            "voxelize_traceable: logits ", logits.sizes(), ", ", thresholds.numel(), " thresholds, ", opts.num_classes(),
            " classes");
-  const torch::Tensor thr = thresholds.to(logits.device(), torch::kFloat32);
-  const torch::Tensor pts_n = points_norm.to(torch::kFloat32);
-  torch::Tensor scores = torch::sigmoid(logits.to(torch::kFloat32));       // step 1
-  scores = spread_suppress(scores, pts_n, opts.spread_thr);                 // step 2
-  const torch::Tensor pts_m = decode_points(pts_n, opts.pc_range);         // step 3
-  const torch::Tensor keep = point_keep_mask(scores, pts_m, thr, opts.ctr_dist_thr);
-  const int64_t c = scores.size(2);
-  torch::Tensor occ = scatter_max_voxels(pts_m.reshape({-1, 3}), scores.reshape({-1, c}), opts, keep.reshape({-1}));
-  if (opts.padding) occ = close_and_restore(occ, thr);                      // step 5
-  return label_voxels(occ, thr);                                            // step 6
+  return voxelize_with_thresholds(logits, points_norm, opts, thresholds.to(logits.device(), torch::kFloat32));
 }
 
 InferenceResult postprocess(const SparseWorldOutput& out, const InferenceSettings& s, bool traceable) {

@@ -77,9 +77,7 @@ Table occ_table(const ForecastOccEvaluator& ev, bool csv_names) {
   const bool avg = has_future(ev);
   t.header.push_back(csv_names ? "metric" : "metric (%)");
   for (auto o : ev.offsets()) {
-    std::string h = horizon_label(o);  // "1 s"; CSV column "1s"
-    if (csv_names) h.erase(std::remove(h.begin(), h.end(), ' '), h.end());
-    t.header.push_back(h);
+    t.header.push_back(csv_names ? horizon_key(o) : horizon_label(o));  // CSV column "1s", else "1 s"
   }
   if (avg) t.header.push_back(csv_names ? "avg" : "Avg.");
   auto add_row = [&](const std::string& name, auto metric, double avg_value) {

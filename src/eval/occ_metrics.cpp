@@ -152,4 +152,6 @@ std::string horizon_label(int64_t offset) {
   return std::to_string(offset / 2) + (offset % 2 ? ".5" : "") + " s";
 }
 
+std::string horizon_key(int64_t offset) { return std::to_string(offset / 2) + (offset % 2 ? ".5" : "") + "s"; }
+
 }  // namespace sw

@@ -75,5 +75,7 @@ class ForecastOccEvaluator {
 
 /// Key-frame offset -> column title: 0 -> "0 s", 2 -> "1 s", 3 -> "1.5 s" (0.5 s per key frame).
 std::string horizon_label(int64_t offset);
+/// The same without the space, as in metric keys and CSV columns: 0 -> "0s", 2 -> "1s", 3 -> "1.5s".
+std::string horizon_key(int64_t offset);
 
 }  // namespace sw

@@ -185,7 +185,11 @@ torch::Tensor voxelize_occupancy(const torch::Tensor& logits, const torch::Tenso
   SW_CHECK(logits.device() == points_norm.device(), "voxelize_occupancy: logits on ", logits.device(),
            " but points on ", points_norm.device());
   torch::NoGradGuard no_grad;
-  const torch::Tensor thr = threshold_tensor(opts, logits.device());
+  return voxelize_with_thresholds(logits, points_norm, opts, threshold_tensor(opts, logits.device()));
+}
+
+torch::Tensor voxelize_with_thresholds(const torch::Tensor& logits, const torch::Tensor& points_norm,
+                                       const VoxelizeOptions& opts, const torch::Tensor& thr) {
   const torch::Tensor pts_n = points_norm.to(torch::kFloat32);
   torch::Tensor scores = torch::sigmoid(logits.to(torch::kFloat32));          // step 1
   scores = spread_suppress(scores, pts_n, opts.spread_thr);                    // step 2

@@ -42,6 +42,12 @@ struct VoxelizeOptions {
 torch::Tensor voxelize_occupancy(const torch::Tensor& logits, const torch::Tensor& points_norm,
                                  const VoxelizeOptions& opts);
 
+/// Steps 1-6 of voxelize_occupancy() with the (C,) float32 thresholds `thr` given (on the logits' device) instead of
+/// made from opts.score_thr; no input checks of its own. The traced export path needs this form
+/// (deploy/inference_path.h: voxelize_traceable).
+torch::Tensor voxelize_with_thresholds(const torch::Tensor& logits, const torch::Tensor& points_norm,
+                                       const VoxelizeOptions& opts, const torch::Tensor& thr);
+
 // ---- the individual steps (public so that each one is tested on hand-built inputs) ------------------
 
 /// Step 2: for points whose argmax is 15 (then, recomputed, 16) multiply all C scores by

@@ -173,9 +173,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   EvalSummary sum;
   sum.num_samples = n;
   for (auto h : cfg.eval.horizons) {
-    const std::string lab = horizon_label(h);
-    std::string key = lab;
-    key.erase(std::remove(key.begin(), key.end(), ' '), key.end());
+    const std::string key = horizon_key(h);
     sum.scalars["miou/" + key] = ev.at(h).miou();
     sum.scalars["iou/" + key] = ev.at(h).geometric_iou();
     sum.scalars["baseline_copy/miou/" + key] = copy_baseline.at(h).miou();
@@ -235,8 +233,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
                100 * sum.scalars["miou/0s"], 100 * sum.scalars["iou/0s"], 100 * sum.scalars["miou/avg"]);
   std::string occ_line;
   for (auto h : cfg.eval.horizons) {
-    std::string key = horizon_label(h);
-    key.erase(std::remove(key.begin(), key.end(), ' '), key.end());
+    const std::string key = horizon_key(h);
     occ_line += fmt::format("{}{} {:.0f}/{:.0f}", occ_line.empty() ? "" : ", ", key,
                             sum.scalars["occupied_voxels/pred/" + key], sum.scalars["occupied_voxels/gt/" + key]);
   }

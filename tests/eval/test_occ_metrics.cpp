@@ -113,6 +113,8 @@ TEST(OccMetrics, ForecastHorizonsAndAverage) {
   EXPECT_EQ(sw::horizon_label(0), "0 s");
   EXPECT_EQ(sw::horizon_label(2), "1 s");
   EXPECT_EQ(sw::horizon_label(3), "1.5 s");
+  EXPECT_EQ(sw::horizon_key(2), "1s");
+  EXPECT_EQ(sw::horizon_key(3), "1.5s");
   // 0 s: perfect; 1 s: perfect; 2 s: car IoU 0.5; 3 s: car IoU 0
   ev.add(0, labels({4, 17}), labels({4, 17}));
   ev.add(2, labels({4, 17}), labels({4, 17}));
