@@ -4,14 +4,16 @@
 #
 # Usage: scripts/ablate.sh DATAROOT [--config C] [--epochs E] [--finetune-epoch F] [--iters-per-epoch I]
 #                          [--eval-samples M] [--only a,b,...] [--out DIR] [--device cpu|cuda|auto] [--jobs N]
+#                          [--set key=value ...]
 #   defaults: --config configs/tiny.yaml, the config's epochs / iterations, all val samples, --out work_dirs/ablate
 #   --only: overlay names (file names without .yaml) or "full"; overlays that do not apply to the base config
 #   (e.g. refine_72pts needs 6 decoder layers) are skipped with the reason unless named in --only
 #   --jobs: runs at once (each LibTorch process uses one compute thread on a 2-core machine; default 1)
+#   --set: a dotted config override applied to every run (training and evaluation), e.g. --set data.num_workers=4
 # Each run lives in DIR/<name>/ (resumable: a re-run continues unfinished trainings and skips finished evals).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-if [ $# -lt 1 ]; then sed -n 2,10p "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+if [ $# -lt 1 ]; then sed -n 2,12p "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
 DATA="$1"; shift
 CONFIG="$ROOT/configs/tiny.yaml"
 OUT="work_dirs/ablate"
@@ -31,6 +33,7 @@ while [ $# -gt 0 ]; do
     --out) OUT="$2"; shift ;;
     --device) DEVICE="$2"; shift ;;
     --jobs) JOBS="$2"; shift ;;
+    --set) SETS+=(--set "$2"); shift ;;
     *) echo "ablate.sh: unknown argument $1" >&2; exit 2 ;;
   esac
   shift

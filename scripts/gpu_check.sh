@@ -7,6 +7,8 @@
 #   tests:  every test binary (or --only one), with a backtrace summary on a crash
 #   bench:  bench --mode infer and --mode train on the paper config (side by side variants, card rates)
 #   deploy: scripts/deploy_check.sh (export on CUDA + CPU, Python torch.jit.load, ONNX, infer)
+#   ablate: synthetic world (as scripts/demo.sh) + scripts/ablate.sh --device cuda (SW_ABLATE_JOBS runs at once,
+#           default 4); resumable: a later call on the warm machine continues; metrics and logs copied to $OUT/ablate
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -83,5 +85,23 @@ if has deploy && [ -x "$B/sparseworld" ]; then
       > "$OUT/deploy_check.txt" 2>&1
     echo "deploy: rc=$?; $(tail -1 "$OUT/deploy_check.txt")" | tee -a "$OUT/summary.txt"
   fi
+fi
+if has ablate && [ -x "$B/sparseworld" ]; then
+  AD="$ROOT/data/synth"; AW="$ROOT/runs/gpu_ablate"; J="${SW_ABLATE_JOBS:-4}"
+  if [ ! -f "$AD/v1.0-synth/sample.json" ]; then
+    t0=$(date +%s)
+    "$B/sparseworld" synth --out "$AD" --scenes 8 --samples-per-scene 40 --image-size 352x198 --seed 1 > "$OUT/synth.log" 2>&1
+    echo "synth: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
+  fi
+  t0=$(date +%s)
+  OMP_NUM_THREADS=$(( $(nproc) / J )) SW_BIN="$B/sparseworld" timeout "$(( $(left) - 15 ))" bash "$ROOT/scripts/ablate.sh" "$AD" \
+    --device cuda --jobs "$J" --out "$AW" --set data.num_workers=3 > "$OUT/ablate.txt" 2>&1
+  rc=$?
+  pkill -TERM -f "$B/sparseworld (train|eval)" 2>/dev/null && sleep 3  # runs a deadline cut; resumable next call
+  echo "ablate: rc=$rc, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
+  tail -4 "$OUT/ablate.txt" | tee -a "$OUT/summary.txt"
+  mkdir -p "$OUT/ablate"
+  cp "$AW"/*.log "$AW"/timings.csv "$AW"/ablation_tables.md "$OUT/ablate/" 2>/dev/null
+  for m in "$AW"/*/eval/metrics.json; do [ -f "$m" ] && cp "$m" "$OUT/ablate/$(basename "$(dirname "$(dirname "$m")")").metrics.json"; done
 fi
 echo "total: $(( $(date +%s) - START )) s" | tee -a "$OUT/summary.txt"
