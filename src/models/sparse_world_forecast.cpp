@@ -39,10 +39,13 @@ void SparseWorldImpl::forecast(const SparseWorldInputs& in, SparseWorldOutput& o
            "SparseWorld: stamp_rows has ", rows->cpu.size(), " stamps, the model forecasts ", f, " frames");
   const std::vector<torch::Tensor>& idx = rows->cpu;  // idx[k] = queries with stamp k, ascending (spec 5.3)
   const std::vector<torch::Tensor>& idx_dev = rows->device;
-  for (int64_t k = 0; k <= f; ++k) {
+  // Either the configured schedule, or every query current (train.scheduling: none, "no temporal difference":
+  // all N queries forecast every future frame and no query joins later).
+  const bool all_current = idx[0].size(0) == n;
+  for (int64_t k = 0; k <= f && !all_current; ++k) {
     const int64_t want = k == 0 ? cfg_.num_query : cfg_.num_fu_query[k - 1];
     SW_CHECK(idx[k].size(0) == want, "SparseWorld: ", idx[k].size(0), " queries carry stamp ", k,
-             ", the schedule needs ", want);
+             ", the schedule needs ", want, " (or all ", n, " stamp 0)");
   }
   const auto& pts_final = out.layer_points.back();  // (B, N, R, 3)
 

@@ -99,8 +99,17 @@ TEST(SparseWorld, QueryIndexFollowsStampsInAscendingOrder) {
   EXPECT_TRUE(torch::equal(idx.narrow(0, 16, 4), torch::arange(16, 20)));
   EXPECT_TRUE(torch::equal(idx.narrow(0, 20, 4), torch::arange(0, 4)));
   // a schedule with the wrong count per stamp is refused
-  in.stamps = torch::zeros({cfg.total_queries()}, torch::kLong);
+  in.stamps = block_stamps(cfg);
+  in.stamps.narrow(0, 0, 1).fill_(1);
   EXPECT_THROW(model->forward_head(random_feats(cfg, 1, kTinyH, kTinyW), in), sw::Error);
+  // all queries stamped 0 (train.scheduling: none): every step forecasts from all N queries
+  in.stamps = torch::zeros({cfg.total_queries()}, torch::kLong);
+  out = model->forward_head(random_feats(cfg, 1, kTinyH, kTinyW), in);
+  ASSERT_EQ(static_cast<int64_t>(out.forecasts.size()), in.forecast_steps);
+  for (const auto& step : out.forecasts) {
+    EXPECT_TRUE(torch::equal(step.query_index, torch::arange(cfg.total_queries())));
+    EXPECT_EQ(step.points.size(1), cfg.total_queries());
+  }
 }
 
 TEST(SparseWorld, BatchSamplesAreIndependent) {

@@ -1,6 +1,8 @@
 // End-to-end training on a tiny synthetic dataset: exact resume, learning signal, evaluation outputs.
 #include "train/trainer.h"
 
+#include <cmath>
+
 #include <torch/torch.h>
 
 #include "core/config.h"
@@ -15,9 +17,11 @@ namespace {
 /// One tiny dataset for the whole binary (2 scenes x 14 key frames = 2 training samples per scene).
 const std::string& tiny_dataset() { return test::synth_dataset(2, 14, 1, 5); }
 
-Config tiny_config(const std::string& work_dir) {
+Config tiny_config(const std::string& work_dir, const std::string& overlay = "") {
   const std::string root = tiny_dataset();
-  return load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
+  std::vector<std::string> files{std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"};
+  if (!overlay.empty()) files.push_back(overlay);
+  return load_config(files,
                      {"work_dir=" + work_dir, "data.dataroot=" + root, "data.train_split=all", "data.val_split=all",
                       "data.source_size=[54,96]", "data.input_size=[32,64]", "data.num_workers=0",
                       "model.num_query=16", "model.num_fu_query=[4,4,4,4,4,4]", "model.num_layers=2",
@@ -110,6 +114,41 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_GT(s.scalars.at("occupied_voxels/gt/0s"), 0.0);
   EXPECT_GE(s.scalars.at("occupied_voxels/pred/1s"), 0.0);
   EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
+}
+
+// Every ablation overlay of configs/ablations/ trains through both phases and evaluates (what scripts/ablate.sh
+// runs); an overlay that cannot apply to this small model (the 6-layer refine schedule) is refused by the config.
+TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
+  int ran = 0;
+  for (const auto& e : test::fs::directory_iterator(std::string(SW_SOURCE_DIR) + "/configs/ablations")) {
+    const std::string name = e.path().stem().string();
+    test::TempDir a;
+    Config c;
+    try {
+      c = tiny_config(a / "run", e.path().string());
+    } catch (const ConfigError& err) {
+      EXPECT_EQ(name, "refine_72pts") << err.what();
+      continue;
+    }
+    c.train.epochs = 2;  // 2 pretraining + 2 finetuning iterations (forecast and trajectory losses on)
+    c.train.max_iters_per_epoch = 2;
+    TrainOptions o;
+    o.progress = false;
+    o.device = "cpu";
+    auto r = train(c, o);
+    EXPECT_EQ(r.global_step, 4) << name;  // max_iters_per_epoch counts optimizer steps (grad_accum included)
+    SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
+    CheckpointReader(r.last_checkpoint).load_module("model/", *m);
+    EvalRunOptions eo;
+    eo.out_dir = a / "eval";
+    eo.progress = false;
+    eo.max_samples = 1;
+    auto s = evaluate_model(m, c, eo);
+    EXPECT_EQ(s.num_samples, 1) << name;
+    EXPECT_TRUE(std::isfinite(s.scalars.at("plan/l2_stp3/3s"))) << name;
+    ++ran;
+  }
+  EXPECT_GE(ran, 8);
 }
 
 }  // namespace
