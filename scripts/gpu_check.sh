@@ -58,7 +58,7 @@ if has tests; then
     s=$(date +%s)
     SW_BIN="$B/sparseworld" timeout "$lim" "$t" --gtest_brief=1 > "$OUT/$n.log" 2>&1
     rc=$?
-    echo "$n: rc=$rc, $(( $(date +%s) - s )) s, $(grep -cE '^\[  SKIPPED' "$OUT/$n.log") skipped; $(grep -E '^\[  (PASSED|FAILED)' "$OUT/$n.log" | tr '\n' ' ')" \
+    echo "$n: rc=$rc, $(( $(date +%s) - s )) s, $(grep -oE '^\[  SKIPPED \] [0-9]+' "$OUT/$n.log" | grep -oE '[0-9]+$' || echo 0) skipped; $(grep -E '^\[  (PASSED|FAILED)' "$OUT/$n.log" | tr '\n' ' ')" \
       | tee -a "$OUT/summary.txt"
     grep -E "^\[  FAILED  \] [A-Za-z]" "$OUT/$n.log" | head -10 | tee -a "$OUT/summary.txt"
     if [ $rc -ge 128 ] || grep -q "fatal signal" "$OUT/$n.log"; then
