@@ -6,14 +6,19 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <thread>
+#include <tuple>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
 #include "core/strings.h"
 #include "data/dataset.h"
+#include "data/image.h"
 #include "data/loader.h"
+#include "data/photometric.h"
 
 namespace sw {
 
@@ -52,6 +57,37 @@ std::string q(const std::string& s) {
     if (static_cast<unsigned char>(c) >= 0x20) o += c;
   }
   return o + "\"";
+}
+
+// The jitter step alone, side by side: the scalar transcription of the spec (decode planes -> per-pixel jitter ->
+// normalise, the loader's path before the vector pass) and the loader's fused vectorised pass, on random pixels of
+// the network input size with the draws of `images` images (every draw kind occurs). Milliseconds per image.
+std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed, int images) {
+  const size_t plane = static_cast<size_t>(cfg.input_size[0] * cfg.input_size[1]);
+  std::mt19937_64 rng(seed);
+  std::vector<uint8_t> bgr(plane * 3);
+  for (auto& v : bgr) v = static_cast<uint8_t>(rng() >> 56);
+  std::vector<PhotometricDraw> draws;
+  for (int i = 0; i < images; ++i) draws.push_back(draw_photometric(cfg.augment, rng));
+  std::vector<float> out(plane * 3);
+  auto time = [&](auto&& pass) {
+    pass(draws[0]);  // first touch
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const auto& d : draws) pass(d);
+    return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / images;
+  };
+  const double reference = time([&](const PhotometricDraw& d) {
+    for (size_t i = 0; i < plane; ++i)
+      for (size_t ch = 0; ch < 3; ++ch) out[ch * plane + i] = bgr[i * 3 + 2 - ch];
+    apply_photometric_reference(out.data(), plane, d);
+    for (size_t ch = 0; ch < 3; ++ch)
+      for (size_t i = 0; i < plane; ++i)
+        out[ch * plane + i] = (out[ch * plane + i] - kImageMeanRGB[ch]) / kImageStdRGB[ch];
+  });
+  const double fused = time([&](const PhotometricDraw& d) {
+    photometric_normalize_bgr(bgr.data(), plane, d, kImageMeanRGB, kImageStdRGB, out.data());
+  });
+  return {reference, fused};
 }
 
 }  // namespace
@@ -125,6 +161,9 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
   r.samples_per_second = r.samples / r.seconds;
   r.samples_per_cpu_second = r.cpu_seconds > 0 ? r.samples / r.cpu_seconds : 0;
   r.extrapolated_samples_per_second = r.samples_per_cpu_second * o.extrapolate_cores;
+  if (r.photometric)
+    std::tie(r.photometric_ms_reference, r.photometric_ms) =
+        time_photometric(cfg, o.seed, static_cast<int>(std::max<int64_t>(r.images_per_sample, 6)));
   return r;
 }
 
@@ -152,6 +191,10 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
   add("cpu_seconds", n(r.cpu_seconds));
   add("samples_per_second", n(r.samples_per_second));
   add("samples_per_cpu_second", n(r.samples_per_cpu_second));
+  if (r.photometric) {
+    add("photometric_ms_per_image_scalar_reference", n(r.photometric_ms_reference));
+    add("photometric_ms_per_image", n(r.photometric_ms));
+  }
   add("extrapolated_cores", std::to_string(r.extrapolate_cores));
   add("extrapolated_samples_per_second", n(r.extrapolated_samples_per_second), true);
   return o + "}";

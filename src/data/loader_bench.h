@@ -46,6 +46,9 @@ struct LoaderBenchResult {
   double samples_per_cpu_second = 0;  ///< the per-core rate
   double extrapolated_samples_per_second = 0;  ///< per-core rate x extrapolate_cores (ideal scaling)
   int extrapolate_cores = 0;
+  /// with photometric jitter: ms per network-size image of the jitter + normalisation step alone, the scalar
+  /// transcription of the spec vs the loader's vectorised fused pass (same run, same draws)
+  double photometric_ms_reference = 0, photometric_ms = 0;
 };
 
 /// Run the benchmark on the dataset of `cfg` (data.dataroot / data.version, through the index cache).

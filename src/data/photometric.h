@@ -32,8 +32,12 @@ struct PhotometricDraw {
 /// (flag, permutation). Every flag consumes one draw; a value is drawn only when its flag is set.
 PhotometricDraw draw_photometric(const AugmentConfig& a, std::mt19937_64& rng);
 
-/// Apply `d` in place to three float planes R, G, B of `plane` pixels each (values 0..255).
+/// Apply `d` in place to three float planes R, G, B of `plane` pixels each (values 0..255). Vectorised (an AVX2
+/// clone where the CPU has it); the same floats as apply_photometric_reference (tested bit for bit).
 void apply_photometric(float* rgb, size_t plane, const PhotometricDraw& d);
+
+/// The scalar per-pixel transcription of the spec that the vectorised passes are checked against.
+void apply_photometric_reference(float* rgb, size_t plane, const PhotometricDraw& d);
 
 /// The loader's one pass: interleaved BGR uint8 pixels -> jitter -> (x - mean) / std into planes R, G, B at
 /// `out`. Per pixel the same float operations as bgr_to_rgb_planes + apply_photometric + normalize_planes

@@ -2,6 +2,7 @@
 // (GpuPhotoMetricDistortion with kornia's rgb_to_hsv / hsv_to_rgb, run here on CPU torch with fixed draws),
 // the draw statistics, and the wiring in the sample loader (independent draw per image, reproducible per seed).
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -127,6 +128,53 @@ TEST(Photometric, MatchesReferenceTorchFormulas) {
   float mn = 1e9f;
   for (size_t k = 0; k < 3 * plane; ++k) mn = std::min(mn, img[4 * 3 * plane + k]);
   EXPECT_LT(mn, 0.f);
+}
+
+// The vectorised passes (the loader's) give exactly the floats of the scalar transcription, for every kind of
+// draw (all 2^5 step combinations x both contrast modes x every permutation) and awkward pixels: greys (delta 0),
+// values below 0 and above 255 (unclipped), each channel the maximum in turn, hue wrapping both ways.
+TEST(Photometric, VectorisedPassesAreBitIdenticalToTheScalarReference) {
+  const size_t plane = 1000;  // not a multiple of any vector width: the scalar tail runs too
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<float> u(-40.f, 300.f);
+  std::vector<uint8_t> bgr(plane * 3);
+  for (auto& v : bgr) v = static_cast<uint8_t>(rng() & 255);
+  for (size_t i = 0; i < plane; i += 9) bgr[3 * i] = bgr[3 * i + 1] = bgr[3 * i + 2] = static_cast<uint8_t>(i & 255);
+  const float mean[3] = {123.675f, 116.28f, 103.53f}, stdv[3] = {58.395f, 57.12f, 57.375f};
+  const std::array<std::array<int, 3>, 6> perms = {{{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
+  int cases = 0;
+  for (int bits = 0; bits < 32; ++bits)
+    for (int mode = 0; mode < 2; ++mode) {
+      const auto& perm = perms[static_cast<size_t>(cases % 6)];
+      const float hue = (cases % 3 == 0) ? 17.9f : (cases % 3 == 1 ? -17.9f : 3.f);
+      PhotometricDraw d = make(mode, bits & 1, -31.5f + cases, bits & 2, 0.55f + 0.03f * cases, bits & 4,
+                               1.45f - 0.02f * cases, bits & 8, hue, bits & 16, perm);
+      ++cases;
+      // float planes with unclipped values
+      std::vector<float> x(3 * plane);
+      for (auto& v : x) v = std::round(u(rng) * 4.f) / 4.f;
+      for (size_t i = 0; i < plane; i += 11) x[i] = x[plane + i] = x[2 * plane + i];
+      std::vector<float> want = x;
+      apply_photometric_reference(want.data(), plane, d);
+      apply_photometric(x.data(), plane, d);
+      for (size_t k = 0; k < x.size(); ++k)
+        ASSERT_EQ(std::memcmp(&x[k], &want[k], 4), 0) << "draw " << cases << " value " << k << ": " << x[k]
+                                                      << " vs " << want[k];
+      // the loader's fused pass vs decode planes -> scalar jitter -> normalise
+      std::vector<float> fused(3 * plane), ref(3 * plane);
+      photometric_normalize_bgr(bgr.data(), plane, d, mean, stdv, fused.data());
+      for (size_t i = 0; i < plane; ++i)
+        for (int ch = 0; ch < 3; ++ch) ref[static_cast<size_t>(ch) * plane + i] = bgr[i * 3 + static_cast<size_t>(2 - ch)];
+      apply_photometric_reference(ref.data(), plane, d);
+      for (int ch = 0; ch < 3; ++ch)
+        for (size_t i = 0; i < plane; ++i) {
+          float& v = ref[static_cast<size_t>(ch) * plane + i];
+          v = (v - mean[ch]) / stdv[ch];
+        }
+      for (size_t k = 0; k < fused.size(); ++k)
+        ASSERT_EQ(std::memcmp(&fused[k], &ref[k], 4), 0) << "draw " << cases << " value " << k;
+    }
+  EXPECT_EQ(cases, 64);
 }
 
 TEST(Photometric, DrawsFollowTheConfiguredDistribution) {
