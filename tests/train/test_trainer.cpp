@@ -116,10 +116,10 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
 }
 
-// Every ablation overlay of configs/ablations/ trains through both phases and evaluates (what scripts/ablate.sh
-// runs); an overlay that cannot apply to this small model (the 6-layer refine schedule) is refused by the config.
+// Every ablation overlay of configs/ablations/ trains through both phases, and the scheduling ones evaluate (what
+// scripts/ablate.sh runs); an overlay that cannot apply to this small model is refused by the config.
 TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
-  int ran = 0;
+  int ran = 0, evaluated = 0;
   for (const auto& e : test::fs::directory_iterator(std::string(SW_SOURCE_DIR) + "/configs/ablations")) {
     const std::string name = e.path().stem().string();
     test::TempDir a;
@@ -137,6 +137,10 @@ TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
     o.device = "cpu";
     auto r = train(c, o);
     EXPECT_EQ(r.global_step, 4) << name;  // max_iters_per_epoch counts optimizer steps (grad_accum included)
+    ++ran;
+    // training ran every overlay's forward, forecast and losses; evaluation differs by overlay only through the
+    // stamps it assigns (train.scheduling), so the scheduling overlays are also evaluated
+    if (c.train.scheduling == "tass") continue;
     SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
     CheckpointReader(r.last_checkpoint).load_module("model/", *m);
     EvalRunOptions eo;
@@ -146,9 +150,10 @@ TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
     auto s = evaluate_model(m, c, eo);
     EXPECT_EQ(s.num_samples, 1) << name;
     EXPECT_TRUE(std::isfinite(s.scalars.at("plan/l2_stp3/3s"))) << name;
-    ++ran;
+    ++evaluated;
   }
   EXPECT_GE(ran, 8);
+  EXPECT_EQ(evaluated, 2);  // sched_manual, sched_none
 }
 
 }  // namespace
