@@ -6,8 +6,10 @@
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include "core/error.h"
 
@@ -146,9 +148,141 @@ NearestNeighbor nearest_neighbor_blocked(const torch::Tensor& query, const torch
   return {torch::cat(idx), torch::cat(dst)};
 }
 
+namespace {
+
+// The reference points bucketed into a uniform grid of cubic cells (counting sort by cell), coordinates SoA.
+struct PointGrid {
+  double lo[3] = {0, 0, 0};
+  double cell = 1;
+  int64_t dims[3] = {1, 1, 1};
+  std::vector<int64_t> start;  // cell id -> first sorted point; size cells + 1
+  std::vector<float> x, y, z;  // sorted by cell
+  std::vector<int32_t> id;     // original row of each sorted point
+
+  int64_t cell_of(double v, int axis) const { return static_cast<int64_t>(std::floor((v - lo[axis]) / cell)); }
+};
+
+constexpr int64_t kMaxCells = int64_t(1) << 22;
+
+PointGrid build_grid(const float* r, int64_t m) {
+  PointGrid g;
+  double hi[3];
+  for (int a = 0; a < 3; ++a) g.lo[a] = hi[a] = r[a];
+  for (int64_t j = 1; j < m; ++j)
+    for (int a = 0; a < 3; ++a) {
+      g.lo[a] = std::min<double>(g.lo[a], r[3 * j + a]);
+      hi[a] = std::max<double>(hi[a], r[3 * j + a]);
+    }
+  // cell edge: the mean spacing over the extents that are not degenerate (a flat set is bucketed in 2-D)
+  double ext[3], max_ext = 0;
+  for (int a = 0; a < 3; ++a) max_ext = std::max(max_ext, ext[a] = hi[a] - g.lo[a]);
+  double vol = 1;
+  int k = 0;
+  for (int a = 0; a < 3; ++a)
+    if (ext[a] > 1e-3 * max_ext && ext[a] > 0) vol *= ext[a], ++k;
+  g.cell = k == 0 ? 1.0 : std::pow(vol / static_cast<double>(m), 1.0 / k);
+  for (;;) {
+    int64_t cells = 1;
+    for (int a = 0; a < 3; ++a) cells *= g.dims[a] = static_cast<int64_t>(std::floor(ext[a] / g.cell)) + 1;
+    if (cells <= kMaxCells) break;
+    g.cell *= 1.25;
+  }
+  const int64_t cells = g.dims[0] * g.dims[1] * g.dims[2];
+  std::vector<int64_t> cell_id(static_cast<size_t>(m));
+  g.start.assign(static_cast<size_t>(cells + 1), 0);
+  for (int64_t j = 0; j < m; ++j) {
+    int64_t c[3];
+    for (int a = 0; a < 3; ++a) c[a] = std::clamp<int64_t>(g.cell_of(r[3 * j + a], a), 0, g.dims[a] - 1);
+    cell_id[static_cast<size_t>(j)] = (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0];
+    ++g.start[static_cast<size_t>(cell_id[static_cast<size_t>(j)] + 1)];
+  }
+  for (int64_t c = 0; c < cells; ++c) g.start[static_cast<size_t>(c + 1)] += g.start[static_cast<size_t>(c)];
+  std::vector<int64_t> fill(g.start.begin(), g.start.end() - 1);
+  g.x.resize(static_cast<size_t>(m)), g.y.resize(static_cast<size_t>(m)), g.z.resize(static_cast<size_t>(m));
+  g.id.resize(static_cast<size_t>(m));
+  for (int64_t j = 0; j < m; ++j) {  // ascending j within each cell
+    const size_t t = static_cast<size_t>(fill[static_cast<size_t>(cell_id[static_cast<size_t>(j)])]++);
+    g.x[t] = r[3 * j], g.y[t] = r[3 * j + 1], g.z[t] = r[3 * j + 2];
+    g.id[t] = static_cast<int32_t>(j);
+  }
+  return g;
+}
+
+// Shells of cells at growing Chebyshev distance r from the query's cell until no unvisited cell can hold a point
+// as near as the best one: a cell at distance >= r + 1 is at least r cell edges away, and a computed squared
+// distance is within a few ulp of the true one, so stopping when best < (r c)^2 (1 - 1e-5) never drops a nearer or
+// equally near point. Ties between equal distances go to the lower original index, as in the brute-force kernel.
+void grid_query(const PointGrid& g, float qx, float qy, float qz, int64_t* out_index, float* out_dist) {
+  const int64_t c[3] = {g.cell_of(qx, 0), g.cell_of(qy, 1), g.cell_of(qz, 2)};
+  int64_t r0 = 0, rmax = 0;  // rings below r0 hold no cell; ring rmax reaches every cell
+  for (int a = 0; a < 3; ++a) {
+    r0 = std::max(r0, c[a] < 0 ? -c[a] : (c[a] >= g.dims[a] ? c[a] - g.dims[a] + 1 : 0));
+    rmax = std::max(rmax, std::max(c[a], g.dims[a] - 1 - c[a]));
+  }
+  float best = std::numeric_limits<float>::infinity();
+  int32_t bi = std::numeric_limits<int32_t>::max();
+  auto scan = [&](int64_t x, int64_t y, int64_t z) {
+    const int64_t cell = (z * g.dims[1] + y) * g.dims[0] + x;
+    for (int64_t t = g.start[static_cast<size_t>(cell)], e = g.start[static_cast<size_t>(cell + 1)]; t < e; ++t) {
+      const float dx = qx - g.x[static_cast<size_t>(t)], dy = qy - g.y[static_cast<size_t>(t)];
+      const float dz = qz - g.z[static_cast<size_t>(t)];
+      const float d = (dx * dx + dy * dy) + dz * dz;
+      const int32_t j = g.id[static_cast<size_t>(t)];
+      if (d < best || (d == best && j < bi)) best = d, bi = j;
+    }
+  };
+  for (int64_t r = r0; r <= rmax; ++r) {
+    const int64_t z0 = std::max<int64_t>(0, c[2] - r), z1 = std::min(g.dims[2] - 1, c[2] + r);
+    const int64_t y0 = std::max<int64_t>(0, c[1] - r), y1 = std::min(g.dims[1] - 1, c[1] + r);
+    const int64_t x0 = std::max<int64_t>(0, c[0] - r), x1 = std::min(g.dims[0] - 1, c[0] + r);
+    for (int64_t z = z0; z <= z1; ++z)
+      for (int64_t y = y0; y <= y1; ++y) {
+        if (std::abs(z - c[2]) == r || std::abs(y - c[1]) == r) {
+          for (int64_t x = x0; x <= x1; ++x) scan(x, y, z);
+        } else {
+          if (c[0] - r >= 0 && c[0] - r < g.dims[0]) scan(c[0] - r, y, z);
+          if (r > 0 && c[0] + r >= 0 && c[0] + r < g.dims[0]) scan(c[0] + r, y, z);
+        }
+      }
+    const double bound = static_cast<double>(r) * g.cell;
+    if (static_cast<double>(best) < bound * bound * (1.0 - 1e-5)) break;
+  }
+  *out_index = bi;
+  *out_dist = best;
+}
+
+}  // namespace
+
+NearestNeighbor nearest_neighbor_grid(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk) {
+  check_inputs(query, ref, chunk);
+  SW_CHECK(query.device().is_cpu(), "nearest_neighbor_grid: tensors must be on the CPU, got ", query.device());
+  SW_CHECK(ref.size(0) < (int64_t(1) << 31), "nearest_neighbor_grid: at most 2^31 - 1 reference points, got ",
+           ref.size(0));
+  const int64_t n = query.size(0), m = ref.size(0);
+  if (n == 0) return empty_result(query);
+  const torch::Tensor q = query.detach().to(torch::kFloat).contiguous();
+  const torch::Tensor r = ref.detach().to(torch::kFloat).contiguous();
+  // non-finite coordinates: the brute-force kernel's NaN rule (never selected) has no geometric meaning
+  if (!torch::isfinite(q).all().item<bool>() || !torch::isfinite(r).all().item<bool>())
+    return nearest_neighbor_cpu(query, ref, chunk);
+  const PointGrid g = build_grid(r.data_ptr<float>(), m);
+  const float* qp = q.data_ptr<float>();
+  torch::Tensor index = torch::empty({n}, torch::kLong);
+  torch::Tensor dist = torch::empty({n}, torch::kFloat);
+  int64_t* ip = index.data_ptr<int64_t>();
+  float* dp = dist.data_ptr<float>();
+  at::parallel_for(0, n, std::max<int64_t>(1, chunk / 4), [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) grid_query(g, qp[3 * i], qp[3 * i + 1], qp[3 * i + 2], ip + i, dp + i);
+  });
+  return {index, dist};
+}
+
 NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk) {
   check_inputs(query, ref, chunk);
-  if (query.device().is_cpu()) return nearest_neighbor_cpu(query, ref, chunk);
+  if (query.device().is_cpu()) {  // small sets: the brute-force kernel; large ones: the exact grid search
+    const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
+    return large ? nearest_neighbor_grid(query, ref, chunk) : nearest_neighbor_cpu(query, ref, chunk);
+  }
   if (query.is_cuda() && ops::cuda_ops_available() && query.size(0) > 0) {  // tiled shared-memory kernel, same contract
     auto [index, dist2] = ops::nearest_neighbor_cuda(query.to(torch::kFloat32).contiguous(),
                                                      ref.to(torch::kFloat32).contiguous());

@@ -24,7 +24,8 @@ struct NearestNeighbor {
 
 /// Nearest reference point of every query point.
 /// query: (N, 3), ref: (M, 3), any floating dtype (evaluated in float32), metres, same device; M >= 1 when
-/// N >= 1. CPU tensors go through nearest_neighbor_cpu, other devices through nearest_neighbor_blocked.
+/// N >= 1. CPU tensors go through nearest_neighbor_grid when N x M >= 2^22 and nearest_neighbor_cpu below that;
+/// CUDA tensors through the CUDA kernel; other devices through nearest_neighbor_blocked.
 /// `chunk` = query rows per parallel task (CPU) or per block (tensor path; capped by a memory budget).
 /// Not differentiable (results carry no gradient).
 NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
@@ -32,6 +33,12 @@ NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor
 /// CPU reference: SIMD over groups of query rows, all reference rows streamed in ascending order,
 /// query chunks spread over the intra-op thread pool. Requires M < 2^31.
 NearestNeighbor nearest_neighbor_cpu(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
+
+/// CPU, exact, the same indices and bit-identical distances as nearest_neighbor_cpu (tested), with a uniform grid
+/// over the reference points: each query scans shells of cells around its own until no unscanned cell can hold
+/// a point as near, so the work per query follows the local density instead of M. Ties go to the lower
+/// reference index. Falls back to nearest_neighbor_cpu when a coordinate is not finite. Requires M < 2^31.
+NearestNeighbor nearest_neighbor_grid(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
 
 /// Device-agnostic path from ATen ops on blocks of query rows (same float32 formula; argmin returns the
 /// first minimum). Block rows = min(chunk, 2^25 / M) so each temporary stays around 128 MiB.

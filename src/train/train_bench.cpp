@@ -10,6 +10,7 @@
 #include "core/strings.h"
 #include "core/torch_compat.h"
 #include "data/sample.h"
+#include "losses/nearest_neighbor.h"
 #include "models/sparse_world.h"
 #include "ops/cuda_ops.h"
 #include "train/bench_common.h"
@@ -24,11 +25,14 @@ namespace {
 struct TrainVariant {
   std::string name;
   bool bf16 = false, kernels = false, channels_last = false, caching = true;
+  std::string cpu_nn = "auto";  ///< CPU 1-NN matcher: "brute" (SIMD brute force), "grid", "auto" (the trainer's)
 };
 
 std::vector<TrainVariant> train_variants(bool cuda) {
   if (cuda) return {{"plain/fp32", false, false, false}, {"fast/fp32", false, true, true}, {"fast/bf16", true, true, true}};
-  return {{"c10-allocator/fp32", false, false, false, false}, {"caching-allocator/fp32", false, false, false, true}};
+  return {{"c10-allocator/fp32", false, false, false, false, "brute"},
+          {"caching-allocator/fp32", false, false, false, true, "brute"},
+          {"caching-allocator/fp32/grid-nn", false, false, false, true, "grid"}};
 }
 
 constexpr int64_t kGrid = 200, kHeight = 16;
@@ -114,7 +118,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
 
   torch::manual_seed(static_cast<uint64_t>(cfg.seed));
   const SampleBatch host = synthetic_batch(cfg, o.batch);
-  const PointSetLossOptions loss_opts = loss_options_from(cfg.train.loss);
+  const PointSetLossOptions default_loss_opts = loss_options_from(cfg.train.loss);
   std::vector<int64_t> caps{mc.num_query};
   for (auto k : mc.num_fu_query) caps.push_back(k);
   const int64_t epochs = std::max(cfg.train.epochs, cfg.train.finetune_epoch + F);
@@ -127,6 +131,13 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       SW_CHECK(phase_name == "finetune" || cfg.train.finetune_epoch > 0,
                "bench: train.finetune_epoch=0 has no pretraining phase; use --phase finetune");
       const TrainPhase phase = train_phase(epoch, cfg.train.finetune_epoch, epochs, F, mc.extra_plan_step, mc.num_layers);
+      PointSetLossOptions loss_opts = default_loss_opts;
+      if (!dev.is_cuda() && var.cpu_nn != "auto") {
+        const bool grid = var.cpu_nn == "grid";
+        loss_opts.matcher = [grid, chunk = loss_opts.nn_chunk](const torch::Tensor& q, const torch::Tensor& r) {
+          return grid ? nearest_neighbor_grid(q, r, chunk) : nearest_neighbor_cpu(q, r, chunk);
+        };
+      }
       ModelConfig m = mc;
       m.backbone.channels_last = var.channels_last;
       set_cpu_caching_enabled(var.caching);

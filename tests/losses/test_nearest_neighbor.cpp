@@ -44,7 +44,8 @@ void expect_matches_brute_force(const torch::Tensor& q, const torch::Tensor& r, 
   std::vector<int64_t> bi;
   std::vector<float> bd;
   brute_force(q, r, bi, bd);
-  for (const auto& nn : {nearest_neighbor_cpu(q, r, chunk), nearest_neighbor_blocked(q, r, chunk)}) {
+  for (const auto& nn :
+       {nearest_neighbor_cpu(q, r, chunk), nearest_neighbor_blocked(q, r, chunk), nearest_neighbor_grid(q, r, chunk)}) {
     ASSERT_EQ(nn.index.size(0), q.size(0));
     auto ia = nn.index.accessor<int64_t, 1>();
     auto da = nn.dist2.accessor<float, 1>();
@@ -64,7 +65,8 @@ TEST(NearestNeighbor, HandBuiltTiesPickLowestIndex) {
   // q3 (0,0,-0.5): d = 9.25, 1.25, 1.25, 0.25, 0.5 -> 3
   // q4 (0,0,0) with ref 4 removed below: d = 9, 1, 1, 1 -> three-way tie -> 1
   const torch::Tensor q = pts({{0, 0, 0}, {0, 0.5f, 0}, {0.75f, 0, 0}, {0, 0, -0.5f}});
-  for (const auto& nn : {nearest_neighbor_cpu(q, ref), nearest_neighbor_blocked(q, ref), nearest_neighbor(q, ref)}) {
+  for (const auto& nn : {nearest_neighbor_cpu(q, ref), nearest_neighbor_blocked(q, ref), nearest_neighbor(q, ref),
+                         nearest_neighbor_grid(q, ref)}) {
     EXPECT_EQ(nn.index[0].item<int64_t>(), 4);
     EXPECT_EQ(nn.index[1].item<int64_t>(), 1);
     EXPECT_EQ(nn.index[2].item<int64_t>(), 2);
@@ -76,6 +78,7 @@ TEST(NearestNeighbor, HandBuiltTiesPickLowestIndex) {
   const torch::Tensor origin = pts({{0, 0, 0}});
   EXPECT_EQ(nearest_neighbor_cpu(origin, ref4).index[0].item<int64_t>(), 1);
   EXPECT_EQ(nearest_neighbor_blocked(origin, ref4).index[0].item<int64_t>(), 1);
+  EXPECT_EQ(nearest_neighbor_grid(origin, ref4).index[0].item<int64_t>(), 1);
 }
 
 TEST(NearestNeighbor, TieAcrossFarApartIndicesInLongReference) {
@@ -86,7 +89,7 @@ TEST(NearestNeighbor, TieAcrossFarApartIndicesInLongReference) {
   ref[300] = torch::tensor({-1.0f, 0.0f, 0.0f});
   torch::Tensor q = torch::full({37, 3}, 50.0f);
   q[36] = torch::tensor({0.0f, 0.0f, 0.0f});
-  for (const auto& nn : {nearest_neighbor_cpu(q, ref, 1), nearest_neighbor_blocked(q, ref, 7)}) {
+  for (const auto& nn : {nearest_neighbor_cpu(q, ref, 1), nearest_neighbor_blocked(q, ref, 7), nearest_neighbor_grid(q, ref)}) {
     EXPECT_EQ(nn.index[36].item<int64_t>(), 300);
     EXPECT_EQ(nn.dist2[36].item<float>(), 1.0f);
   }
@@ -131,10 +134,42 @@ TEST(NearestNeighbor, NanQueryGetsIndexZeroOnBothPaths) {
   torch::Tensor q = torch::zeros({2, 3});
   q[0][1] = std::numeric_limits<float>::quiet_NaN();
   const torch::Tensor r = pts({{5, 0, 0}, {0.5f, 0, 0}});
-  for (const auto& nn : {nearest_neighbor_cpu(q, r), nearest_neighbor_blocked(q, r)}) {
+  for (const auto& nn : {nearest_neighbor_cpu(q, r), nearest_neighbor_blocked(q, r), nearest_neighbor_grid(q, r)}) {
     EXPECT_EQ(nn.index[0].item<int64_t>(), 0);
     EXPECT_EQ(nn.index[1].item<int64_t>(), 1);
   }
+}
+
+// The grid search against the brute-force kernel on the shapes the losses see and on awkward geometry: a
+// surface-like lattice of Occ3D voxel centres (ties everywhere) with predicted points around it, a flat set
+// (degenerate z), queries far outside the reference box, every reference point identical, a dense cluster with
+// far outliers, and a reference set large enough that nearest_neighbor() itself takes the grid path.
+TEST(NearestNeighbor, GridSearchMatchesBruteForceKernel) {
+  auto same = [](const torch::Tensor& q, const torch::Tensor& r, const char* what) {
+    const auto a = nearest_neighbor_cpu(q, r), b = nearest_neighbor_grid(q, r);
+    ASSERT_TRUE(torch::equal(a.index, b.index)) << what;
+    ASSERT_TRUE(torch::equal(a.dist2, b.dist2)) << what;  // bit-identical
+  };
+  torch::manual_seed(11);
+  // ground + walls of 0.4 m voxel centres, 30k of them; predictions jittered around them and some on exact
+  // midpoints between centres
+  torch::Tensor ij = torch::randint(0, 200, {30000, 2}).to(torch::kFloat);
+  torch::Tensor zc = torch::randint(0, 4, {30000, 1}).to(torch::kFloat);
+  const torch::Tensor gt = torch::cat({ij, zc}, 1) * 0.4f + torch::tensor({-39.8f, -39.8f, -0.8f});
+  torch::Tensor pred = gt.index_select(0, torch::randint(0, 30000, {4000})) + torch::randn({4000, 3}) * 0.5f;
+  pred = torch::cat({pred, gt.slice(0, 0, 500) + 0.2f});
+  same(pred, gt, "voxel surface: pred -> gt");
+  same(gt.slice(0, 0, 6000), pred, "voxel surface: gt -> pred");
+  const torch::Tensor flat = torch::cat({torch::rand({5000, 2}) * 80 - 40, torch::zeros({5000, 1})}, 1);
+  same(torch::rand({800, 3}) * 80 - 40, flat, "flat reference set");
+  same(torch::rand({300, 3}) * 1000 + 500, torch::rand({2000, 3}), "queries far outside the box");
+  same(torch::rand({300, 3}), torch::full({700, 3}, 0.5f), "identical reference points");
+  const torch::Tensor cluster = torch::cat({torch::rand({3000, 3}) * 0.01f, torch::tensor({{50.f, 50.f, 50.f}, {-70.f, 3.f, 0.f}})});
+  same(torch::rand({500, 3}) * 140 - 70, cluster, "cluster with outliers");
+  // nearest_neighbor() dispatches N x M >= 2^22 to the grid
+  const auto d = nearest_neighbor(pred, gt), c = nearest_neighbor_cpu(pred, gt);
+  EXPECT_TRUE(torch::equal(d.index, c.index));
+  EXPECT_TRUE(torch::equal(d.dist2, c.dist2));
 }
 
 TEST(NearestNeighbor, DoublePrecisionInputIsEvaluatedInFloat32) {
