@@ -196,6 +196,12 @@ TEST(NearestNeighbor, DISABLED_Benchmark50kx100k) {
   const double t_rev = time([&] { b = nearest_neighbor_cpu(gt, pred); });
   std::printf("threads=%d  cpu pred->gt 50k x 100k: %.3f s  cpu gt->pred 100k x 50k: %.3f s\n", at::get_num_threads(),
               t_cpu, t_rev);
+  NearestNeighbor c, d;
+  const double t_grid = time([&] { c = nearest_neighbor_grid(pred, gt); });
+  const double t_grid_rev = time([&] { d = nearest_neighbor_grid(gt, pred); });
+  EXPECT_TRUE(torch::equal(a.index, c.index) && torch::equal(a.dist2, c.dist2));
+  EXPECT_TRUE(torch::equal(b.index, d.index) && torch::equal(b.dist2, d.dist2));
+  std::printf("grid pred->gt: %.3f s  grid gt->pred: %.3f s (same results)\n", t_grid, t_grid_rev);
   // the ATen path is meant for accelerators; on the CPU it is far slower, so it checks a slice only
   const torch::Tensor some = pred.slice(0, 0, 256);
   const double t_blk = time([&] { EXPECT_TRUE(torch::equal(nearest_neighbor_blocked(some, gt).index, a.index.slice(0, 0, 256))); });
