@@ -154,6 +154,21 @@ TEST(Voxelize, ClosingFillsGapsAndIgnoresOutOfGrid) {
   EXPECT_TRUE(torch::equal(sw::close_and_restore(one, thr), one));
 }
 
+// The separable closing equals the reference's two max_pool3d calls exactly, on a random volume with ties
+// (values on a coarse grid), odd sizes and a size-1 axis.
+TEST(Voxelize, SeparableClosingEqualsMaxPool3d) {
+  torch::manual_seed(2);
+  for (const auto& dims : {std::vector<int64_t>{13, 9, 5, 3}, std::vector<int64_t>{7, 6, 1, 2}}) {
+    const torch::Tensor occ = torch::randint(0, 6, dims).to(torch::kFloat) / 5.0f;
+    const torch::Tensor vol = occ.permute({3, 0, 1, 2}).unsqueeze(0);
+    const torch::Tensor dil = torch::max_pool3d(vol, {3, 3, 3}, {1, 1, 1}, {1, 1, 1});
+    const torch::Tensor ero = -torch::max_pool3d(-dil, {3, 3, 3}, {1, 1, 1}, {1, 1, 1});
+    const torch::Tensor want = ero.squeeze(0).permute({1, 2, 3, 0});
+    const torch::Tensor never = torch::full({dims[3]}, 2.0f);  // no voxel is confident: the closing everywhere
+    EXPECT_TRUE(torch::equal(sw::close_and_restore(occ, never), want));
+  }
+}
+
 TEST(Voxelize, ClosingRestoresConfidentVoxelsOnly) {
   // neighbours (1,2,2), (3,2,2) = (0.8, 0). Centre voxel cases:
   //  a) centre (0.3, 0.45): max 0.45 !> 0.5 -> keeps the closed values (0.8, 0.45)
