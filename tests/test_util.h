@@ -57,6 +57,10 @@ inline std::string sw_bin() {
   return env ? env : std::string(SW_BINARY_DIR) + "/sparseworld";
 }
 
+/// Skip the current test when the `sparseworld` program is not built (a partial build, e.g. one test target).
+#define SW_REQUIRE_CLI()                                                                        \
+  if (!::sw::test::fs::exists(::sw::test::sw_bin())) GTEST_SKIP() << "sparseworld binary not built: " << ::sw::test::sw_bin()
+
 struct RunResult {
   int code;
   std::string output;  // stdout + stderr

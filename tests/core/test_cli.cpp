@@ -4,9 +4,6 @@
 namespace sw {
 namespace {
 
-#define SW_REQUIRE_CLI()                                                                        \
-  if (!test::fs::exists(test::sw_bin())) GTEST_SKIP() << "sparseworld binary not built: " << test::sw_bin()
-
 TEST(Cli, HelpListsOnlyBuiltSubcommands) {
   SW_REQUIRE_CLI();
   auto r = test::run(test::sw_bin() + " --help");

@@ -71,6 +71,7 @@ TEST(AblationTables, PaperLayoutFromTheRunsPresent) {
 }
 
 TEST(Ablate, RejectsUnknownAblationAndMissingData) {
+  SW_REQUIRE_CLI();  // ablate.sh checks for the program before its arguments
   test::TempDir d;
   auto r = test::run("SW_BIN=" + test::sw_bin() + " bash " + script("ablate.sh") + " " + d.path.string() +
                      " --only full,no_such_thing --out " + (d / "out"));
