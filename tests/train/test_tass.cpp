@@ -280,6 +280,7 @@ TEST(TassCsv, ReadsAndRejectsWithFileAndLine) {
 }
 
 TEST(TassCli, AssignPrintsOneStampPerLine) {
+  SW_REQUIRE_CLI();
   test::TempDir dir;
   const std::string csv = dir / "m.csv";
   test::write_file(csv, "8,1,1\n7,2,1\n6,3,1\n3,4,1\n");
@@ -353,6 +354,7 @@ TEST(TassShow, SummarisesMatrixAndAssignment) {
 }
 
 TEST(TassCli, ShowReadsATrainingCheckpoint) {
+  SW_REQUIRE_CLI();
   // capacities [96, 16, 16, 16, 16, 8, 8] (the tiny config's future queries); M = ones except rows 100..115 with 50
   // in column 3
   test::TempDir dir;
