@@ -63,10 +63,13 @@ std::string q(const std::string& s) {
 // normalise, the loader's path before the vector pass) and the loader's fused vectorised pass, on random pixels of
 // the network input size with the draws of `images` images (every draw kind occurs). Milliseconds per image.
 std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed, int images) {
-  const size_t plane = static_cast<size_t>(cfg.input_size[0] * cfg.input_size[1]);
+  ImageU8 bgr;
+  bgr.height = static_cast<int>(cfg.input_size[0]);
+  bgr.width = static_cast<int>(cfg.input_size[1]);
+  const size_t plane = static_cast<size_t>(bgr.height) * bgr.width;
   std::mt19937_64 rng(seed);
-  std::vector<uint8_t> bgr(plane * 3);
-  for (auto& v : bgr) v = static_cast<uint8_t>(rng() >> 56);
+  bgr.data.resize(plane * 3);
+  for (auto& v : bgr.data) v = static_cast<uint8_t>(rng() >> 56);
   std::vector<PhotometricDraw> draws;
   for (int i = 0; i < images; ++i) draws.push_back(draw_photometric(cfg.augment, rng));
   std::vector<float> out(plane * 3);
@@ -77,15 +80,12 @@ std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed,
     return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / images;
   };
   const double reference = time([&](const PhotometricDraw& d) {
-    for (size_t i = 0; i < plane; ++i)
-      for (size_t ch = 0; ch < 3; ++ch) out[ch * plane + i] = bgr[i * 3 + 2 - ch];
+    bgr_to_rgb_planes(bgr, out.data());
     apply_photometric_reference(out.data(), plane, d);
-    for (size_t ch = 0; ch < 3; ++ch)
-      for (size_t i = 0; i < plane; ++i)
-        out[ch * plane + i] = (out[ch * plane + i] - kImageMeanRGB[ch]) / kImageStdRGB[ch];
+    normalize_planes(out.data(), plane);
   });
   const double fused = time([&](const PhotometricDraw& d) {
-    photometric_normalize_bgr(bgr.data(), plane, d, kImageMeanRGB, kImageStdRGB, out.data());
+    photometric_normalize_bgr(bgr.data.data(), plane, d, kImageMeanRGB, kImageStdRGB, out.data());
   });
   return {reference, fused};
 }

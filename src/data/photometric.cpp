@@ -89,10 +89,6 @@ inline void jitter_pixel(float& r, float& g, float& b, const PhotometricDraw& d)
   }
 }
 
-}  // namespace
-
-namespace {
-
 // The per-draw constants of the vector pass: identities where a step is not drawn (x + (-0) and x * 1 are exact for
 // every x, -0 included, so the uniform arithmetic gives the same floats as the branches of jitter_pixel).
 struct Consts {

@@ -49,9 +49,10 @@ struct InferenceResult {
 /// with the thresholds passed in.
 InferenceResult postprocess(const SparseWorldOutput& out, const InferenceSettings& s, bool traceable = false);
 
-/// voxelize_occupancy() (eval/voxelize.h) with the (C,) thresholds given: eval's voxelize_with_thresholds(). Needed under the C++ tracer: voxelize_occupancy() builds its thresholds with
-/// torch::tensor(std::vector<float>), which at::tensor fills by a raw memcpy after an (recorded) aten::empty, so
-/// the traced graph would read uninitialised memory. Same ops otherwise, hence bit-identical results (tested).
+/// voxelize_occupancy() (eval/voxelize.h) with the (C,) thresholds given: eval's voxelize_with_thresholds().
+/// Needed under the C++ tracer: voxelize_occupancy() builds its thresholds with torch::tensor(std::vector<float>),
+/// which at::tensor fills by a raw memcpy after an (recorded) aten::empty, so the traced graph would read
+/// uninitialised memory. Same ops otherwise, hence bit-identical results (tested).
 torch::Tensor voxelize_traceable(const torch::Tensor& logits, const torch::Tensor& points_norm,
                                  const VoxelizeOptions& opts, const torch::Tensor& thresholds);
 

@@ -147,11 +147,14 @@ double ForecastOccEvaluator::average_iou() const {
   return mean_over_future(offsets_, acc_, [](const OccConfusion& c) { return c.geometric_iou(); });
 }
 
-std::string horizon_label(int64_t offset) {
-  // 0.5 s per key frame: 2 -> "1 s", 3 -> "1.5 s"
-  return std::to_string(offset / 2) + (offset % 2 ? ".5" : "") + " s";
+std::string horizon_key(int64_t offset) {
+  // 0.5 s per key frame: 2 -> "1s", 3 -> "1.5s"
+  return std::to_string(offset / 2) + (offset % 2 ? ".5" : "") + "s";
 }
 
-std::string horizon_key(int64_t offset) { return std::to_string(offset / 2) + (offset % 2 ? ".5" : "") + "s"; }
+std::string horizon_label(int64_t offset) {
+  std::string key = horizon_key(offset);
+  return key.insert(key.size() - 1, " ");  // "1 s"
+}
 
 }  // namespace sw

@@ -25,14 +25,15 @@ namespace {
 struct TrainVariant {
   std::string name;
   bool bf16 = false, kernels = false, channels_last = false, caching = true;
-  std::string cpu_nn = "auto";  ///< CPU 1-NN matcher: "brute" (SIMD brute force), "grid", "auto" (the trainer's)
+  /// CPU 1-NN matcher (nearest_neighbor_cpu: SIMD brute force, nearest_neighbor_grid); null = the trainer's choice
+  NearestNeighbor (*cpu_nn)(const torch::Tensor&, const torch::Tensor&, int64_t) = nullptr;
 };
 
 std::vector<TrainVariant> train_variants(bool cuda) {
   if (cuda) return {{"plain/fp32", false, false, false}, {"fast/fp32", false, true, true}, {"fast/bf16", true, true, true}};
-  return {{"c10-allocator/fp32", false, false, false, false, "brute"},
-          {"caching-allocator/fp32", false, false, false, true, "brute"},
-          {"caching-allocator/fp32/grid-nn", false, false, false, true, "grid"}};
+  return {{"c10-allocator/fp32", false, false, false, false, nearest_neighbor_cpu},
+          {"caching-allocator/fp32", false, false, false, true, nearest_neighbor_cpu},
+          {"caching-allocator/fp32/grid-nn", false, false, false, true, nearest_neighbor_grid}};
 }
 
 constexpr int64_t kGrid = 200, kHeight = 16;
@@ -132,12 +133,11 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
                "bench: train.finetune_epoch=0 has no pretraining phase; use --phase finetune");
       const TrainPhase phase = train_phase(epoch, cfg.train.finetune_epoch, epochs, F, mc.extra_plan_step, mc.num_layers);
       PointSetLossOptions loss_opts = default_loss_opts;
-      if (!dev.is_cuda() && var.cpu_nn != "auto") {
-        const bool grid = var.cpu_nn == "grid";
-        loss_opts.matcher = [grid, chunk = loss_opts.nn_chunk](const torch::Tensor& q, const torch::Tensor& r) {
-          return grid ? nearest_neighbor_grid(q, r, chunk) : nearest_neighbor_cpu(q, r, chunk);
+      if (!dev.is_cuda() && var.cpu_nn)
+        loss_opts.matcher = [nn = var.cpu_nn, chunk = loss_opts.nn_chunk](const torch::Tensor& q,
+                                                                          const torch::Tensor& r) {
+          return nn(q, r, chunk);
         };
-      }
       ModelConfig m = mc;
       m.backbone.channels_last = var.channels_last;
       set_cpu_caching_enabled(var.caching);

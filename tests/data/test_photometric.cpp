@@ -8,6 +8,7 @@
 #include <set>
 
 #include "data/dataset.h"
+#include "data/image.h"
 #include "data/photometric.h"
 #include "test_util.h"
 
@@ -137,10 +138,13 @@ TEST(Photometric, VectorisedPassesAreBitIdenticalToTheScalarReference) {
   const size_t plane = 1000;  // not a multiple of any vector width: the scalar tail runs too
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<float> u(-40.f, 300.f);
-  std::vector<uint8_t> bgr(plane * 3);
-  for (auto& v : bgr) v = static_cast<uint8_t>(rng() & 255);
-  for (size_t i = 0; i < plane; i += 9) bgr[3 * i] = bgr[3 * i + 1] = bgr[3 * i + 2] = static_cast<uint8_t>(i & 255);
-  const float mean[3] = {123.675f, 116.28f, 103.53f}, stdv[3] = {58.395f, 57.12f, 57.375f};
+  ImageU8 bgr;
+  bgr.height = 1;
+  bgr.width = static_cast<int>(plane);
+  bgr.data.resize(plane * 3);
+  for (auto& v : bgr.data) v = static_cast<uint8_t>(rng() & 255);
+  for (size_t i = 0; i < plane; i += 9)
+    bgr.data[3 * i] = bgr.data[3 * i + 1] = bgr.data[3 * i + 2] = static_cast<uint8_t>(i & 255);
   const std::array<std::array<int, 3>, 6> perms = {{{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
   int cases = 0;
   for (int bits = 0; bits < 32; ++bits)
@@ -162,15 +166,10 @@ TEST(Photometric, VectorisedPassesAreBitIdenticalToTheScalarReference) {
                                                       << " vs " << want[k];
       // the loader's fused pass vs decode planes -> scalar jitter -> normalise
       std::vector<float> fused(3 * plane), ref(3 * plane);
-      photometric_normalize_bgr(bgr.data(), plane, d, mean, stdv, fused.data());
-      for (size_t i = 0; i < plane; ++i)
-        for (int ch = 0; ch < 3; ++ch) ref[static_cast<size_t>(ch) * plane + i] = bgr[i * 3 + static_cast<size_t>(2 - ch)];
+      photometric_normalize_bgr(bgr.data.data(), plane, d, kImageMeanRGB, kImageStdRGB, fused.data());
+      bgr_to_rgb_planes(bgr, ref.data());
       apply_photometric_reference(ref.data(), plane, d);
-      for (int ch = 0; ch < 3; ++ch)
-        for (size_t i = 0; i < plane; ++i) {
-          float& v = ref[static_cast<size_t>(ch) * plane + i];
-          v = (v - mean[ch]) / stdv[ch];
-        }
+      normalize_planes(ref.data(), plane);
       for (size_t k = 0; k < fused.size(); ++k)
         ASSERT_EQ(std::memcmp(&fused[k], &ref[k], 4), 0) << "draw " << cases << " value " << k;
     }
