@@ -2,13 +2,17 @@
 # One GPU-machine call: build against the wheel's LibTorch, run the suite, the benchmarks and the deployment check,
 # in stages; everything is logged under $OUT (the device tool's output folder) or ./gpu_out.
 # Usage (device machine, repository root, .deps/offline carried):
-#   scripts/gpu_check.sh [--stages build,tests,bench,deploy] [--only test_NAME] [--deadline SECONDS]
+#   scripts/gpu_check.sh [--stages build,tests,bench,deploy,ablate,sweep,loader] [--only test_NAME] [--deadline SECONDS]
 #   build:  scripts/build_gpu.sh into build-gpu (incremental on a warm machine)
 #   tests:  every test binary (or --only one), with a backtrace summary on a crash
-#   bench:  bench --mode infer and --mode train on the paper config (side by side variants, card rates)
+#   bench:  bench --mode infer and --mode train on the paper config (side by side variants, card rates);
+#           SW_BENCH_MODES="infer" for one of them
 #   deploy: scripts/deploy_check.sh (export on CUDA + CPU, Python torch.jit.load, ONNX, infer)
 #   ablate: synthetic world (as scripts/demo.sh) + scripts/ablate.sh --device cuda (SW_ABLATE_JOBS runs at once,
 #           default 4); resumable: a later call on the warm machine continues; metrics and logs copied to $OUT/ablate
+#   sweep:  the same world + scripts/sweep.sh SW_SWEEP (default scripts/sweeps/forecast.txt) for SW_SWEEP_SEEDS
+#           (default 17,2), SW_SWEEP_JOBS at once (default 6); resumable; table and metrics copied to $OUT/sweep
+#   loader: a synthetic world at the paper's camera size (1600x900) + bench --mode loader with one worker per core
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
@@ -69,7 +73,7 @@ if has tests; then
 fi
 
 if has bench && [ -x "$B/sparseworld" ]; then
-  for mode in infer train; do
+  for mode in ${SW_BENCH_MODES:-infer train}; do
     if [ "$(left)" -lt 60 ]; then echo "bench $mode: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     extra=""; [ $mode = train ] && extra="--steps 8 --model-warmup 2"
     timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode $mode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
@@ -86,13 +90,53 @@ if has deploy && [ -x "$B/sparseworld" ]; then
     echo "deploy: rc=$?; $(tail -1 "$OUT/deploy_check.txt")" | tee -a "$OUT/summary.txt"
   fi
 fi
-if has ablate && [ -x "$B/sparseworld" ]; then
-  AD="$ROOT/data/synth"; AW="$ROOT/runs/gpu_ablate"; J="${SW_ABLATE_JOBS:-4}"
+if has loader && [ -x "$B/sparseworld" ]; then
+  LD=/tmp/sw_synth_1600
+  if [ ! -f "$LD/v1.0-synth/sample.json" ] && [ "$(left)" -gt 90 ]; then
+    t0=$(date +%s)
+    "$B/sparseworld" synth --out "$LD" --scenes 3 --samples-per-scene 24 --image-size 1600x900 --val-scenes 0 --seed 3 \
+      > "$OUT/synth_1600.log" 2>&1
+    echo "synth 1600x900: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
+  fi
+  for v in train test; do
+    if [ "$(left)" -lt 40 ]; then echo "bench loader $v: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
+    extra=""; [ $v = test ] && extra="--test-transform"
+    timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode loader --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+      --set "data.dataroot=$LD" --set data.version=v1.0-synth --set "data.source_size=[900,1600]" --workers "$(nproc)" \
+      --samples 64 --warmup "$(nproc)" --extrapolate-cores "$(nproc)" $extra > "$OUT/bench_loader_$v.json" 2> "$OUT/bench_loader_$v.txt"
+    echo "bench loader $v: rc=$?; $(grep -E '"(samples_per_second|samples_per_cpu_second|photometric_ms_per_image)"' "$OUT/bench_loader_$v.json" | tr -d '\n ')" \
+      | tee -a "$OUT/summary.txt"
+  done
+fi
+synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
+  AD="$ROOT/data/synth"
   if [ ! -f "$AD/v1.0-synth/sample.json" ]; then
     t0=$(date +%s)
     "$B/sparseworld" synth --out "$AD" --scenes 8 --samples-per-scene 40 --image-size 352x198 --seed 1 > "$OUT/synth.log" 2>&1
     echo "synth: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
   fi
+}
+if has sweep && [ -x "$B/sparseworld" ]; then
+  synth_world
+  SWD="$ROOT/runs/gpu_sweep"; J="${SW_SWEEP_JOBS:-6}"
+  t0=$(date +%s)
+  OMP_NUM_THREADS=$(( $(nproc) / J > 0 ? $(nproc) / J : 1 )) SW_BIN="$B/sparseworld" timeout "$(( $(left) - 15 ))" \
+    bash "$ROOT/scripts/sweep.sh" "$AD" "${SW_SWEEP:-$ROOT/scripts/sweeps/forecast.txt}" --device cuda --jobs "$J" \
+    --seeds "${SW_SWEEP_SEEDS:-17,2}" --out "$SWD" --set data.num_workers=2 > "$OUT/sweep.txt" 2>&1
+  rc=$?
+  pkill -TERM -f "$B/sparseworld (train|eval)" 2>/dev/null && sleep 3  # runs a deadline cut; resumable next call
+  echo "sweep: rc=$rc, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
+  python3 "$ROOT/scripts/sweep_table.py" "$SWD" --out "$SWD/sweep_table.md" > /dev/null 2>&1
+  mkdir -p "$OUT/sweep"
+  cp "$SWD"/*.log "$SWD"/sweep_table.md "$OUT/sweep/" 2>/dev/null
+  for m in "$SWD"/*/seed*/full/eval/metrics.json; do
+    [ -f "$m" ] && cp "$m" "$OUT/sweep/$(echo "${m#$SWD/}" | cut -d/ -f1-2 | tr / .).metrics.json"
+  done
+  cat "$SWD/sweep_table.md" 2>/dev/null | head -30 | tee -a "$OUT/summary.txt"
+fi
+if has ablate && [ -x "$B/sparseworld" ]; then
+  synth_world
+  AW="$ROOT/runs/gpu_ablate"; J="${SW_ABLATE_JOBS:-4}"
   t0=$(date +%s)
   OMP_NUM_THREADS=$(( $(nproc) / J )) SW_BIN="$B/sparseworld" timeout "$(( $(left) - 15 ))" bash "$ROOT/scripts/ablate.sh" "$AD" \
     --device cuda --jobs "$J" --out "$AW" --set data.num_workers=3 > "$OUT/ablate.txt" 2>&1

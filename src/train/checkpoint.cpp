@@ -137,7 +137,13 @@ void CheckpointReader::load_module(const std::string& prefix, torch::nn::Module&
 void CheckpointReader::load_optimizer(const std::string& key, torch::optim::Optimizer& opt) {
   torch::serialize::InputArchive sub;
   if (!archive_.try_read(key, sub)) SW_THROW(DataError, path_, ": checkpoint has no optimiser state '", key, "'");
-  opt.load(sub);
+  try {
+    opt.load(sub);
+  } catch (const c10::Error& e) {
+    // e.g. a different number of parameter groups (train.lr_mult / decay_mult changed with --allow-config-change)
+    SW_THROW(DataError, path_, ": the optimiser state '", key, "' does not fit this optimiser (", opt.param_groups().size(),
+             " parameter groups; changed train.lr_mult / train.decay_mult or model?): ", e.what_without_backtrace());
+  }
 }
 
 CheckpointManager::CheckpointManager(std::string dir, int64_t keep_last) : dir_(std::move(dir)), keep_last_(keep_last) {}

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "core/config_schema.h"
+#include "train/mult_rules.h"
 
 namespace sw {
 
@@ -49,6 +50,8 @@ struct TrainConfig {
   int64_t warmup_iters = 500;
   double warmup_ratio = 1.0 / 3.0;
   double grad_clip = 5.0;
+  std::vector<std::string> lr_mult;      ///< "substring=factor": lr multiplier by parameter name (none in the reference)
+  std::vector<std::string> decay_mult;   ///< "substring=factor": weight-decay multiplier by parameter name
   std::string precision = "fp32";        ///< fp32 or bf16 (autocast, CUDA only)
   std::string scheduling = "tass";       ///< tass, none ("no temporal difference"), manual ("manually specified")
   std::string tass_distributed = "allreduce";  ///< allreduce M before assignment, or per_rank (reference)
@@ -72,6 +75,11 @@ struct TrainConfig {
     v.field("warmup_iters", warmup_iters, "linear warm-up iterations", cfg::at_least(0));
     v.field("warmup_ratio", warmup_ratio, "warm-up starts at this fraction of the scheduled lr", cfg::between(0, 1));
     v.field("grad_clip", grad_clip, "global gradient-norm clip (0 = off)", cfg::at_least(0));
+    v.field("lr_mult", lr_mult,
+            "parameter groups: 'substring=factor' entries; a trainable parameter whose name contains the substring "
+            "(or, for '^substring', starts with it) trains at lr x factor (longest match wins, as mmcv's "
+            "custom_keys; `sparseworld config params` lists the names and factors)");
+    v.field("decay_mult", decay_mult, "like lr_mult, for the weight decay");
     v.choice("precision", precision, {"fp32", "bf16"}, "training precision (bf16 autocast on CUDA)");
     v.choice("scheduling", scheduling, {"tass", "none", "manual"}, "query timestamp scheduling (spec 7; ablation)");
     v.choice("tass_distributed", tass_distributed, {"allreduce", "per_rank"}, "TASS statistics across ranks");
@@ -86,6 +94,10 @@ struct TrainConfig {
     v.field("keep_last", keep_last, "checkpoints kept besides the best", cfg::between(1, 1000));
     v.field("max_bad_steps", max_bad_steps, "consecutive non-finite losses before stopping", cfg::between(1, 1000000));
     v.section("loss", loss, "loss terms (spec 6)");
+  }
+  void validate(const std::string& path) const {
+    parse_mult_rules(lr_mult, path + ".lr_mult");
+    parse_mult_rules(decay_mult, path + ".decay_mult");
   }
 };
 

@@ -21,6 +21,7 @@
 #include "train/distributed.h"
 #include "train/evaluator.h"
 #include "train/lr_schedule.h"
+#include "train/param_groups.h"
 #include "train/progress.h"
 #include "train/sparse_world_loss.h"
 #include "train/stop_signal.h"
@@ -142,10 +143,15 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   torch::manual_seed(static_cast<uint64_t>(cfg.seed));
   SparseWorld model(cfg.model, cfg.data.input_size[0], cfg.data.input_size[1]);
   model->to(device);
-  std::vector<torch::Tensor> params;
+  std::vector<torch::Tensor> params;  // every trainable parameter, in module order (gradient clipping)
   for (auto& p : model->parameters())
     if (p.requires_grad()) params.push_back(p);
-  torch::optim::AdamW optimizer(params, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
+  const ParamGroups groups =
+      make_param_groups(*model, parse_mult_rules(cfg.train.lr_mult, "train.lr_mult"),
+                        parse_mult_rules(cfg.train.decay_mult, "train.decay_mult"), cfg.train.lr, cfg.train.weight_decay);
+  if (groups.groups.size() > 1 && main_rank) spdlog::info("parameter groups: {}", groups.summary());
+  torch::optim::AdamW optimizer(groups.groups,
+                                torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
   std::vector<int64_t> caps{cfg.model.num_query};
   for (auto k : cfg.model.num_fu_query) caps.push_back(k);
   TemporalScheduler::AllReduceFn reduce;
@@ -268,7 +274,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
     int64_t window_n = 0;
     for (int64_t it = start_iter; it < iters; ++it) {
       const double lr = scheduled_lr(lr_opts, epoch, global_step);
-      for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+      set_group_lrs(optimizer, groups, lr);
       if (phase.assign_every_iteration && it > start_iter) stamps_vec = sched.assign();
       const torch::Tensor stamps = stamps_tensor(stamps_vec, device);
       optimizer.zero_grad();
