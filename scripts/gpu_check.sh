@@ -12,6 +12,8 @@
 #           default 4); resumable: a later call on the warm machine continues; metrics and logs copied to $OUT/ablate
 #   sweep:  the same world + scripts/sweep.sh SW_SWEEP (default scripts/sweeps/forecast.txt) for SW_SWEEP_SEEDS
 #           (default 17,2), SW_SWEEP_JOBS at once (default 6); resumable; table and metrics copied to $OUT/sweep
+#   profile: nsys profile of bench --mode train (finetune, batch 2, SW_PROFILE_VARIANT, default fast/fp32):
+#           kernel / CUDA API / copy / OS-runtime summaries
 #   loader: a synthetic world at the paper's camera size (1600x900) + bench --mode loader with one worker per core
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
@@ -107,6 +109,22 @@ if has loader && [ -x "$B/sparseworld" ]; then
     echo "bench loader $v: rc=$?; $(grep -E '"(samples_per_second|samples_per_cpu_second|photometric_ms_per_image)"' "$OUT/bench_loader_$v.json" | tr -d '\n ')" \
       | tee -a "$OUT/summary.txt"
   done
+fi
+if has profile && [ -x "$B/sparseworld" ]; then
+  # where one finetuning step of the paper config spends its GPU time (kernel, API and copy summaries)
+  NSYS="$(command -v nsys || ls -d /usr/local/cuda*/bin/nsys /opt/nvidia/nsight-systems*/bin/nsys 2>/dev/null | head -1)"
+  if [ -z "$NSYS" ]; then echo "profile: nsys not found" | tee -a "$OUT/summary.txt"
+  elif [ "$(left)" -lt 90 ]; then echo "profile: not run (deadline)" | tee -a "$OUT/summary.txt"
+  else
+    timeout "$(( $(left) - 30 ))" "$NSYS" profile --trace=cuda,nvtx,osrt --sample=none --cpuctxsw=none -f true \
+      -o /tmp/sw_prof "$B/sparseworld" bench --mode train --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+      --device cuda --variants "${SW_PROFILE_VARIANT:-fast/fp32}" --phase finetune --batch 2 --steps 4 --model-warmup 2 \
+      > "$OUT/profile_bench.json" 2> "$OUT/profile_bench.txt"
+    echo "profile: rc=$?" | tee -a "$OUT/summary.txt"
+    "$NSYS" stats --report cuda_gpu_kern_sum,cuda_api_sum,cuda_gpu_mem_time_sum,osrt_sum --format csv \
+      -o "$OUT/prof" /tmp/sw_prof.nsys-rep > "$OUT/profile_stats.txt" 2>&1
+    for f in "$OUT"/prof_*.csv; do [ -f "$f" ] && { echo "== $(basename "$f")"; head -16 "$f"; } | tee -a "$OUT/summary.txt"; done
+  fi
 fi
 synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
   AD="$ROOT/data/synth"
