@@ -51,6 +51,7 @@ struct ModelConfig {
   double dropout = 0.1;
   double reg_scale = 0.5;
   int64_t ego_state_dim = 21;
+  double ego_state_scale = 1.0;     ///< multiplies the ego-state vector before MLP_plan (1: reference)
   std::vector<double> pc_range = {-40, -40, -1, 40, 40, 5.4};
   double voxel_size = 0.4;
   BackboneConfig backbone;
@@ -91,6 +92,9 @@ struct ModelConfig {
     v.field("dropout", dropout, "attention-probability and FFN dropout", cfg::between(0, 1));
     v.field("reg_scale", reg_scale, "scale of the regression offsets (metres)", cfg::positive());
     v.field("ego_state_dim", ego_state_dim, "width of the ego-state vector", cfg::between(1, 1024));
+    v.field("ego_state_scale", ego_state_scale,
+            "the ego-state vector (metres, m/s) is multiplied by this before MLP_plan; 1 = reference, which feeds "
+            "it unscaled (input normalisation for small models, docs/training.md)", cfg::positive());
     v.field("pc_range", pc_range, "perception range [xmin, ymin, zmin, xmax, ymax, zmax] (m)");
     v.field("voxel_size", voxel_size, "occupancy voxel size (m)", cfg::positive());
     v.section("backbone", backbone, "ResNet + FPN image backbone (spec 2)");

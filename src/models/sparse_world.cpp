@@ -147,6 +147,7 @@ SparseWorldOutput SparseWorldImpl::forward_head(const std::vector<torch::Tensor>
   SparseWorldOutput out;
   auto e = in.ego_state.view({b, 1, cfg_.ego_state_dim});
   if (cfg_.ego_state_input == "zeroed") e = torch::zeros_like(e);  // ablation: no ego-state information
+  else if (cfg_.ego_state_scale != 1.0) e = e * cfg_.ego_state_scale;  // not in the reference (1.0)
   out.ego_feat = plan_head->forward(e);
   std::tie(out.init_points, out.gamma) = initial_points(out.ego_feat);
 
