@@ -334,6 +334,26 @@ TEST(SparseWorld, EgoStateZeroedIgnoresTheEgoState) {
   EXPECT_TRUE(torch::equal(o1.layer_points[1], o2.layer_points[1]));
 }
 
+// ego_state_scale s: the same weights give with input e exactly what the unscaled model gives with s * e.
+TEST(SparseWorld, EgoStateScaleMultipliesTheInput) {
+  auto cfg = tiny_config();
+  auto scaled_cfg = cfg;
+  scaled_cfg.ego_state_scale = 0.25;  // a power of two: s * e is exact in float, so the outputs must be equal
+  auto plain = tiny_model(cfg, 7), scaled = tiny_model(scaled_cfg, 7);
+  auto in = tiny_inputs(cfg, 1);
+  in.ego_state = torch::randn_like(in.ego_state) * 10;
+  auto feats = random_feats(cfg, 1, kTinyH, kTinyW);
+  torch::NoGradGuard ng;
+  auto os = scaled->forward_head(feats, in);
+  auto op_same = plain->forward_head(feats, in);
+  in.ego_state = in.ego_state * 0.25;
+  auto op = plain->forward_head(feats, in);
+  EXPECT_TRUE(torch::equal(os.ego_feat, op.ego_feat));
+  EXPECT_TRUE(torch::equal(os.traj, op.traj));
+  EXPECT_TRUE(torch::equal(os.forecasts[0].points, op.forecasts[0].points));
+  EXPECT_FALSE(torch::allclose(os.traj, op_same.traj));  // and the scale is not a no-op
+}
+
 // Every switch, flipped alone from the defaults, changes the output of the same weights on the same inputs.
 TEST(SparseWorld, EverySwitchChangesTheComputation) {
   const auto base_cfg = tiny_config();
