@@ -2,9 +2,9 @@
 # One GPU-machine call: build against the wheel's LibTorch, run the suite, the benchmarks and the deployment check,
 # in stages; everything is logged under $OUT (the device tool's output folder) or ./gpu_out.
 # Usage (device machine, repository root, .deps/offline carried):
-#   scripts/gpu_check.sh [--stages build,tests,bench,deploy,ablate,sweep,loader] [--only test_NAME] [--deadline SECONDS]
+#   scripts/gpu_check.sh [--stages build,tests,bench,deploy,ablate,sweep,loader] [--only test_A,test_B] [--deadline SECONDS]
 #   build:  scripts/build_gpu.sh into build-gpu (incremental on a warm machine)
-#   tests:  every test binary (or --only one), with a backtrace summary on a crash
+#   tests:  every test binary (or the --only ones), with a backtrace summary on a crash
 #   bench:  bench --mode infer and --mode train on the paper config (side by side variants, card rates);
 #           SW_BENCH_MODES="infer" for one of them
 #   deploy: scripts/deploy_check.sh (export on CUDA + CPU, Python torch.jit.load, ONNX, infer)
@@ -57,7 +57,7 @@ if has tests; then
   cd "$B" || exit 1
   for t in tests/test_*; do
     [ -x "$t" ] || continue
-    [ -n "$ONLY" ] && [ "$(basename "$t")" != "$ONLY" ] && continue
+    [ -n "$ONLY" ] && [[ ",$ONLY," != *",$(basename "$t"),"* ]] && continue
     n=$(basename "$t")
     if [ "$(left)" -lt 20 ]; then echo "$n: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     lim=$(left); [ "$lim" -gt 200 ] && lim=200
