@@ -17,12 +17,9 @@ model:
   mixing_out_points: 8
   ego_state_scale: 0.1        # the 21-D ego state (m, m/s; norm ~14 here) scaled to 1/10 before MLP_plan: unscaled, the
                               # ego feature that SCF adds to every scene query at every step is as large as the query
-                              # features and the 1 s forecast loses to copying the current frame at this budget
-                              # (docs/training.md, "Forecast sweep"); the paper config keeps the reference's 1.0
-  backbone:
-    depth: 18
-    fpn_channels: 64
-    with_cp: false
+                              # features; scaled, the forecast average is better on every seed tried (mIoU avg 1.84 vs
+                              # 1.46 over 3 seeds), planning L2 worse (docs/training.md, "Forecast sweep"); the paper
+                              # config keeps the reference's 1.0
 data:
   dataroot: data/synth
   version: v1.0-synth
