@@ -20,6 +20,10 @@ model:
                               # features; scaled, the forecast average is better on every seed tried (mIoU avg 1.84 vs
                               # 1.46 over 3 seeds), planning L2 worse (docs/training.md, "Forecast sweep"); the paper
                               # config keeps the reference's 1.0
+  backbone:
+    depth: 18
+    fpn_channels: 64
+    with_cp: false
 data:
   dataroot: data/synth
   version: v1.0-synth
