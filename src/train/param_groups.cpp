@@ -34,15 +34,16 @@ ParamGroups make_param_groups(const torch::nn::Module& module, const std::vector
     g.num_tensors[it->second] += 1;
     g.num_elements[it->second] += p.value().numel();
   }
-  for (size_t i = 0; i < lr_rules.size(); ++i)
-    if (!lr_used[i])
-      SW_THROW(ConfigError, "config key 'train.lr_mult': '", lr_rules[i].key, "=", lr_rules[i].factor,
-               "' matches no trainable parameter of the model (`sparseworld config params` lists the names, "
-               "e.g. img_backbone, cls_branch)");
-  for (size_t i = 0; i < decay_rules.size(); ++i)
-    if (!decay_used[i])
-      SW_THROW(ConfigError, "config key 'train.decay_mult': '", decay_rules[i].key, "=", decay_rules[i].factor,
-               "' matches no trainable parameter of the model");
+  // a misspelt module name would otherwise do nothing
+  const auto check_used = [](const std::vector<MultRule>& rules, const std::vector<bool>& used, const char* key) {
+    for (size_t i = 0; i < rules.size(); ++i)
+      if (!used[i])
+        SW_THROW(ConfigError, "config key '", key, "': '", rules[i].key, "=", rules[i].factor,
+                 "' matches no trainable parameter of the model (`sparseworld config params` lists the names, "
+                 "e.g. img_backbone, cls_branch)");
+  };
+  check_used(lr_rules, lr_used, "train.lr_mult");
+  check_used(decay_rules, decay_used, "train.decay_mult");
   for (size_t i = 0; i < tensors.size(); ++i) {
     auto opts = std::make_unique<torch::optim::AdamWOptions>(lr * g.lr_mult[i]);
     opts->weight_decay(weight_decay * g.decay_mult[i]);

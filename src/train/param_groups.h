@@ -23,8 +23,8 @@ struct ParamGroups {
   std::string summary() const;             ///< one line per group, for the log
 };
 
-/// Build the groups for AdamW(lr, weight_decay). A rule that matches no trainable parameter is a ConfigError
-/// naming `config_key` and the rule (a misspelt module name would otherwise do nothing).
+/// Build the groups for AdamW(lr, weight_decay) from the parsed `train.lr_mult` / `train.decay_mult` rules. A rule
+/// that matches no trainable parameter is a ConfigError naming the config key and the rule.
 ParamGroups make_param_groups(const torch::nn::Module& module, const std::vector<MultRule>& lr_rules,
                               const std::vector<MultRule>& decay_rules, double lr, double weight_decay);
 

@@ -10,6 +10,7 @@
 #include "test_util.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"
+#include "train_fixtures.h"
 
 namespace sw {
 namespace {
@@ -153,13 +154,13 @@ TEST(ParamGroups, ConfigLoadRejectsAMalformedEntryNamingTheKey) {
 TEST(ParamGroups, TrainingWithAZeroBackboneFactorLeavesTheBackboneUntouched) {
   test::TempDir dir;
   const std::string root = test::synth_dataset(2, 14, 1, 5);
-  const Config c = load_config(
-      {std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"},
-      {"work_dir=" + dir / "run", "data.dataroot=" + root, "data.train_split=all", "data.val_split=all",
-       "data.source_size=[54,96]", "data.input_size=[32,64]", "data.num_workers=0", "model.num_query=16",
-       "model.num_fu_query=[4,4,4,4,4,4]", "model.num_layers=2", "model.num_refines=[1,4]", "model.embed_dims=32",
-       "model.backbone.fpn_channels=32", "model.num_heads=2", "model.ffn_dims=32", "train.epochs=2",
-       "train.finetune_epoch=1", "train.warmup_iters=2", "train.weight_decay=0.01", "train.lr_mult=[img_backbone=0]"});
+  std::vector<std::string> sets{"work_dir=" + dir / "run", "data.dataroot=" + root, "data.train_split=all",
+                                "data.val_split=all"};
+  for (const auto& m : test::micro_model_overrides()) sets.push_back(m);
+  for (const char* t : {"train.epochs=2", "train.finetune_epoch=1", "train.warmup_iters=2", "train.weight_decay=0.01",
+                        "train.lr_mult=[img_backbone=0]"})
+    sets.push_back(t);
+  const Config c = load_config({std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"}, sets);
   torch::manual_seed(static_cast<uint64_t>(c.seed));
   SparseWorld init(c.model, c.data.input_size[0], c.data.input_size[1]);  // the trainer's initialisation
   TrainOptions o;

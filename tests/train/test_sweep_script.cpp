@@ -7,6 +7,7 @@
 
 #include "synth_fixture.h"
 #include "test_util.h"
+#include "train_fixtures.h"
 
 namespace sw {
 namespace {
@@ -65,12 +66,9 @@ TEST(Sweep, TrainsEachRunWithItsOverridesAndTabulates) {
   const std::string root = test::synth_dataset(2, 14, 1, 5);
   test::TempDir d;
   test::write_file(d / "s.txt", "plain\nheads train.lr_mult=[^cls_branch=3]\n");
-  const std::string sets =
-      " --set data.source_size=[54,96] --set data.input_size=[32,64] --set data.num_workers=0"
-      " --set model.num_query=16 --set model.num_fu_query=[4,4,4,4,4,4] --set model.num_layers=2"
-      " --set model.num_refines=[1,4] --set model.embed_dims=32 --set model.backbone.fpn_channels=32"
-      " --set model.num_heads=2 --set model.ffn_dims=32 --set train.epochs=2 --set train.finetune_epoch=1"
-      " --set train.warmup_iters=2 --set train.max_iters_per_epoch=1";
+  std::string sets;
+  for (const auto& m : test::micro_model_overrides()) sets += " --set " + m;
+  sets += " --set train.epochs=2 --set train.finetune_epoch=1 --set train.warmup_iters=2 --set train.max_iters_per_epoch=1";
   auto r = test::run("SW_BIN=" + test::sw_bin() + " bash " + script("sweep.sh") + " " + root + " " + (d / "s.txt") +
                      " --out " + (d / "out") + " --seeds 5 --jobs 2 --device cpu" + sets);
   ASSERT_EQ(r.code, 0) << r.output;

@@ -7,6 +7,7 @@
 
 #include "core/config.h"
 #include "synth_fixture.h"
+#include "train_fixtures.h"
 #include "test_util.h"
 #include "train/checkpoint.h"
 #include "train/evaluator.h"
@@ -21,13 +22,12 @@ Config tiny_config(const std::string& work_dir, const std::string& overlay = "")
   const std::string root = tiny_dataset();
   std::vector<std::string> files{std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"};
   if (!overlay.empty()) files.push_back(overlay);
-  return load_config(files,
-                     {"work_dir=" + work_dir, "data.dataroot=" + root, "data.train_split=all", "data.val_split=all",
-                      "data.source_size=[54,96]", "data.input_size=[32,64]", "data.num_workers=0",
-                      "model.num_query=16", "model.num_fu_query=[4,4,4,4,4,4]", "model.num_layers=2",
-                      "model.num_refines=[1,4]", "model.embed_dims=32", "model.backbone.fpn_channels=32",
-                      "model.num_heads=2", "model.ffn_dims=32", "train.epochs=3", "train.finetune_epoch=1",
-                      "train.warmup_iters=2", "train.log_interval=1"});
+  std::vector<std::string> o{"work_dir=" + work_dir, "data.dataroot=" + root, "data.train_split=all",
+                             "data.val_split=all"};
+  for (const auto& m : test::micro_model_overrides()) o.push_back(m);
+  for (const char* t : {"train.epochs=3", "train.finetune_epoch=1", "train.warmup_iters=2", "train.log_interval=1"})
+    o.push_back(t);
+  return load_config(files, o);
 }
 
 std::map<std::string, torch::Tensor> final_params(const std::string& ckpt, const Config& cfg) {
