@@ -14,6 +14,8 @@
 #           (default 17,2), SW_SWEEP_JOBS at once (default 6); resumable; table and metrics copied to $OUT/sweep
 #   profile: nsys profile of bench --mode train (finetune, batch 2, SW_PROFILE_VARIANT, default fast/fp32):
 #           kernel / CUDA API / copy / OS-runtime summaries
+#   profile_infer: nsys profile of bench --mode infer (SW_PROFILE_INFER_VARIANT, default fast-fp32/streaming, eager)
+#   SW_BENCH_MODES may name infer-novox: the inference benchmark without the 7 voxelisations (network only)
 #   loader: a synthetic world at the paper's camera size (1600x900) + bench --mode loader with one worker per core
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
@@ -78,7 +80,8 @@ if has bench && [ -x "$B/sparseworld" ]; then
   for mode in ${SW_BENCH_MODES:-infer train}; do
     if [ "$(left)" -lt 60 ]; then echo "bench $mode: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     extra=""; [ $mode = train ] && extra="--steps 8 --model-warmup 2"
-    timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode $mode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+    bmode=$mode; [ $mode = infer-novox ] && { bmode=infer; extra="--no-voxelize"; }
+    timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode $bmode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
       --device cuda $extra > "$OUT/bench_$mode.json" 2> "$OUT/bench_$mode.txt"
     echo "bench $mode: rc=$?" | tee -a "$OUT/summary.txt"
     grep -A12 "^device" "$OUT/bench_$mode.txt" | tee -a "$OUT/summary.txt"
@@ -124,6 +127,22 @@ if has profile && [ -x "$B/sparseworld" ]; then
     "$NSYS" stats --report cuda_gpu_kern_sum,cuda_api_sum,cuda_gpu_mem_time_sum,osrt_sum --format csv \
       -o "$OUT/prof" /tmp/sw_prof.nsys-rep > "$OUT/profile_stats.txt" 2>&1
     for f in "$OUT"/prof_*.csv; do [ -f "$f" ] && { echo "== $(basename "$f")"; head -16 "$f"; } | tee -a "$OUT/summary.txt"; done
+  fi
+fi
+if has profile_infer && [ -x "$B/sparseworld" ]; then
+  # where one streaming inference of the paper config spends its GPU time (eager, so every kernel is named)
+  NSYS="$(command -v nsys || ls -d /usr/local/cuda*/bin/nsys /opt/nvidia/nsight-systems*/bin/nsys 2>/dev/null | head -1)"
+  if [ -z "$NSYS" ]; then echo "profile_infer: nsys not found" | tee -a "$OUT/summary.txt"
+  elif [ "$(left)" -lt 80 ]; then echo "profile_infer: not run (deadline)" | tee -a "$OUT/summary.txt"
+  else
+    timeout "$(( $(left) - 30 ))" "$NSYS" profile --trace=cuda,osrt --sample=none --cpuctxsw=none -f true \
+      -o /tmp/sw_prof_inf "$B/sparseworld" bench --mode infer --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+      --device cuda --variants "${SW_PROFILE_INFER_VARIANT:-fast-fp32/streaming}" --steps 10 --model-warmup 2 \
+      > "$OUT/profile_infer_bench.json" 2> "$OUT/profile_infer_bench.txt"
+    echo "profile_infer: rc=$?" | tee -a "$OUT/summary.txt"
+    "$NSYS" stats --report cuda_gpu_kern_sum,cuda_api_sum --format csv \
+      -o "$OUT/prof_inf" /tmp/sw_prof_inf.nsys-rep > "$OUT/profile_infer_stats.txt" 2>&1
+    for f in "$OUT"/prof_inf_*.csv; do [ -f "$f" ] && { echo "== $(basename "$f")"; head -25 "$f"; } | tee -a "$OUT/summary.txt"; done
   fi
 fi
 synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
