@@ -25,6 +25,8 @@ struct LoaderOptions {
   int prefetch = 2;      ///< batches prepared ahead per worker
   bool drop_last = false;
   bool skip_corrupt = true;  ///< data.on_corrupt_image == "skip": drop a sample whose load throws DataError
+  bool build_gt_points = false;  ///< workers also build the losses' GT point sets (attach_gt_points) when occ is loaded
+  bool pin_memory = false;       ///< workers page-lock every batch (pin_batch) for asynchronous copies to a CUDA device
 };
 
 class DataLoader {

@@ -41,6 +41,8 @@ struct LoaderBenchResult {
   int64_t images_per_sample = 0;
   int src_w = 0, src_h = 0;     ///< size of the first decoded image
   bool gt = false, train = false, photometric = false;
+  bool gt_points = false;  ///< the workers also build the losses' GT point sets (training transform with GT, as the trainer)
+  bool pinned = false;     ///< the workers page-lock each batch (training transform on a machine with CUDA, as the trainer)
   double seconds = 0, cpu_seconds = 0;
   double samples_per_second = 0;
   double samples_per_cpu_second = 0;  ///< the per-core rate

@@ -42,6 +42,44 @@ SampleBatch collate(const std::vector<LoadedSample>& samples) {
   return b;
 }
 
+void attach_gt_points(SampleBatch& b) {
+  SW_CHECK(b.occ.defined(), "attach_gt_points: the batch has no Occ3D grids (is data.occ_root right?)");
+  SW_CHECK(b.fut2cur.defined() && b.fut2cur.size(0) == b.occ.size(0),
+           "attach_gt_points: fut2cur must have one (F, 4, 4) block per sample of occ");
+  const int64_t B = b.occ.size(0), F1 = b.occ.size(1);
+  b.gt_stacked.clear();
+  b.gt_frames.clear();
+  for (int64_t i = 0; i < B; ++i) {
+    b.gt_stacked.push_back(stacked_gt(b.occ[i], b.fut2cur[i], /*temporal_filter=*/true));
+    std::vector<OccPoints> frames;
+    for (int64_t t = 0; t < F1; ++t) frames.push_back(occ_points(b.occ[i][t]));
+    b.gt_frames.push_back(std::move(frames));
+  }
+}
+
+bool can_pin_memory() {
+  static const bool ok = torch::cuda::is_available();
+  return ok;
+}
+
+SampleBatch pin_batch(SampleBatch b) {
+  if (!can_pin_memory()) return b;
+  auto pin = [](torch::Tensor& t) {
+    if (t.defined() && t.device().is_cpu() && !t.is_pinned()) t = t.pin_memory();
+  };
+  for (torch::Tensor* t : {&b.images, &b.ego2img, &b.ego2lidar, &b.ego_state, &b.traj, &b.traj_mask, &b.fut2cur, &b.occ})
+    pin(*t);
+  auto pin_points = [&](OccPoints& p) {
+    pin(p.points);
+    pin(p.labels);
+    pin(p.stamps);
+  };
+  for (auto& p : b.gt_stacked) pin_points(p);
+  for (auto& frames : b.gt_frames)
+    for (auto& p : frames) pin_points(p);
+  return b;
+}
+
 SampleBatch model_inputs_to(SampleBatch b, const torch::Device& d) {
   for (torch::Tensor* t : {&b.images, &b.ego2img, &b.ego_state})
     if (t->defined()) *t = t->to(d, /*non_blocking=*/true);

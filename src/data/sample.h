@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "data/image.h"
+#include "data/occ_gt.h"
 
 namespace sw {
 
@@ -35,12 +36,28 @@ struct SampleBatch {
   torch::Tensor images, ego2img, ego2lidar, ego_state, traj, traj_mask, fut2cur, occ;
   std::vector<std::string> tokens, scenes;
   std::vector<std::vector<std::string>> image_paths;
+  /// The GT point sets of the losses, built on the host by the loader's workers (LoaderOptions::build_gt_points,
+  /// attach_gt_points): per sample the filtered stacked GT and the F+1 single-frame sets. Empty when not built;
+  /// the trainer then builds them itself (the same function, the same values).
+  std::vector<OccPoints> gt_stacked;
+  std::vector<std::vector<OccPoints>> gt_frames;
   int64_t size() const { return static_cast<int64_t>(tokens.size()); }
 };
 
 /// Stack samples along a new leading dimension. All samples must have the same shapes; `images` / `occ`
 /// are stacked only when every sample defines them. Throws sw::Error on a shape mismatch.
 SampleBatch collate(const std::vector<LoadedSample>& samples);
+
+/// Fills b.gt_stacked / b.gt_frames from b.occ and b.fut2cur (stacked_gt with the temporal filter, occ_points per
+/// frame: model-spec 6.2-6.3). Needs b.occ; throws sw::Error naming what is missing otherwise.
+void attach_gt_points(SampleBatch& b);
+
+/// Whether pin_batch can page-lock memory here (a CUDA build with a visible device).
+bool can_pin_memory();
+
+/// Every tensor of the batch (model inputs, GT grids, GT point sets) in page-locked host memory, so that the
+/// non-blocking copies to a CUDA device are asynchronous. Without can_pin_memory() the batch is returned as it is.
+SampleBatch pin_batch(SampleBatch b);
 
 /// The batch with the model's inputs (images, ego2img, ego_state) on `d` (non-blocking copies); the other fields
 /// stay where they are (the losses move what they need).

@@ -227,7 +227,7 @@ std::string ModelBenchReport::json() const {
   os << "{\"mode\": \"" << mode << "\", \"device\": \"" << device_name << "\", \"torch\": \"" << torch_version
      << "\", \"cuda\": \"" << cuda_version << "\", \"config_hash\": \"" << config_hash << "\", \"batch\": " << batch
      << ", \"images_per_sample\": " << images_per_sample << ", \"queries\": " << queries
-     << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"rows\": [";
+     << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"host_gt_ms\": " << host_gt_ms << ", \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
     os << (i ? ", " : "") << "{\"name\": \"" << r.name << "\", \"phase\": \"" << r.phase
@@ -252,6 +252,9 @@ std::string ModelBenchReport::table() const {
   if (card_bf16_tflops > 0)
     os << "; card measured: bf16 matmul " << std::fixed << std::setprecision(0) << card_bf16_tflops
        << " TFLOP/s, copy " << card_copy_gbps << " GB/s";
+  if (mode == "train")
+    os << std::fixed << std::setprecision(1) << "; GT point sets built on the host by the loader's workers (not in the step): "
+       << host_gt_ms << " ms per batch";
   os << "\n\n| variant | precision | kernels | channels-last | mean ms | p50 ms | p90 ms | "
      << (mode == "train" ? "samples/s" : "FPS") << " | speed-up | peak MB |\n"
      << "|---|---|---|---|---|---|---|---|---|---|\n";

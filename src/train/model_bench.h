@@ -48,6 +48,9 @@ struct ModelBenchReport {
   int64_t batch = 1, images_per_sample = 0, queries = 0;
   double card_bf16_tflops = 0;  ///< measured: 8192^3 bf16 matmul rate (CUDA only)
   double card_copy_gbps = 0;    ///< measured: device-to-device copy bandwidth, read + write bytes (CUDA only)
+  /// train: milliseconds to build one batch's GT point sets on the host (attach_gt_points). The trainer's loader
+  /// workers do this, off the training thread, so it is not part of the step time (it is part of the loader's rate).
+  double host_gt_ms = 0;
   std::vector<ModelBenchRow> rows;
   std::string json() const;
   std::string table() const;  ///< markdown, with speed-ups against the first row

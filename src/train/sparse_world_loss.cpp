@@ -25,12 +25,23 @@ BatchGt build_batch_gt(const SampleBatch& batch, const torch::Device& device) {
   SW_CHECK(batch.occ.defined(), "training needs Occ3D GT: the batch has no occupancy grids (is data.occ_root right?)");
   BatchGt gt;
   const int64_t B = batch.occ.size(0), F1 = batch.occ.size(1);
-  auto to = [&](OccPoints p) {
-    p.points = p.points.to(device);
-    p.labels = p.labels.to(device);
-    if (p.stamps.defined()) p.stamps = p.stamps.to(device);
+  auto to = [&](OccPoints p) {  // non-blocking: asynchronous from the loader's page-locked buffers
+    p.points = p.points.to(device, /*non_blocking=*/true);
+    p.labels = p.labels.to(device, /*non_blocking=*/true);
+    if (p.stamps.defined()) p.stamps = p.stamps.to(device, /*non_blocking=*/true);
     return p;
   };
+  if (static_cast<int64_t>(batch.gt_stacked.size()) == B && static_cast<int64_t>(batch.gt_frames.size()) == B) {
+    for (int64_t b = 0; b < B; ++b) {  // built by the loader's workers (attach_gt_points)
+      SW_CHECK(static_cast<int64_t>(batch.gt_frames[b].size()) == F1, "build_batch_gt: sample ", b, " has ",
+               batch.gt_frames[b].size(), " prebuilt GT frames, the batch's occ has ", F1);
+      gt.stacked.push_back(to(batch.gt_stacked[b]));
+      std::vector<OccPoints> frames;
+      for (const OccPoints& p : batch.gt_frames[b]) frames.push_back(to(p));
+      gt.frames.push_back(std::move(frames));
+    }
+    return gt;
+  }
   for (int64_t b = 0; b < B; ++b) {
     gt.stacked.push_back(to(stacked_gt(batch.occ[b], batch.fut2cur[b], /*temporal_filter=*/true)));
     std::vector<OccPoints> frames;

@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <numeric>
 #include <random>
 
 #include "core/cpu_allocator.h"
@@ -118,7 +119,13 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
   const int64_t F = mc.num_future_frames();
 
   torch::manual_seed(static_cast<uint64_t>(cfg.seed));
-  const SampleBatch host = synthetic_batch(cfg, o.batch);
+  // as the trainer: the loader's workers attach the GT point sets and page-lock the batch; the step copies them
+  SampleBatch host = synthetic_batch(cfg, o.batch);
+  {
+    std::vector<double> gt_ms = time_calls([&] { attach_gt_points(host); }, 1, 3);
+    rep.host_gt_ms = std::accumulate(gt_ms.begin(), gt_ms.end(), 0.0) / static_cast<double>(gt_ms.size());
+  }
+  if (dev.is_cuda()) host = pin_batch(std::move(host));
   const PointSetLossOptions default_loss_opts = loss_options_from(cfg.train.loss);
   std::vector<int64_t> caps{mc.num_query};
   for (auto k : mc.num_fu_query) caps.push_back(k);

@@ -137,6 +137,8 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   lo.prefetch = static_cast<int>(cfg.data.prefetch);
   lo.drop_last = true;
   lo.skip_corrupt = cfg.data.on_corrupt_image == "skip";
+  lo.build_gt_points = true;           // the losses' GT point sets off the training thread
+  lo.pin_memory = device.is_cuda();    // asynchronous host-to-device copies
   DataLoader loader(dataset, lo);
 
   // ---- model, optimiser, scheduler ----------------------------------------------------------------

@@ -1,10 +1,12 @@
 // The trainer's data path: DataLoader epochs are deterministic and resumable mid-epoch (start_epoch with a
 // first batch hands exactly the batches an uninterrupted epoch hands from there), and the per-epoch cap
-// (end batch) ends the epoch early.
+// (end batch) ends the epoch early; the workers build the losses' GT point sets (and page-lock batches where CUDA
+// can) with exactly the values the training thread would compute.
 #include <torch/torch.h>
 
 #include "core/config.h"
 #include "data/loader.h"
+#include "train/sparse_world_loss.h"
 #include "test_util.h"
 #include "train_fixtures.h"
 
@@ -98,6 +100,66 @@ TEST(TrainLoader, RankShardsInterleaveTheGlobalBatch) {
     EXPECT_EQ(ranks[0][k], global[2 * k]);
     EXPECT_EQ(ranks[1][k], global[2 * k + 1]);
   }
+}
+
+void expect_same_points(const OccPoints& a, const OccPoints& b, const std::string& what) {
+  EXPECT_TRUE(torch::equal(a.points, b.points)) << what << ": points";
+  EXPECT_TRUE(torch::equal(a.labels, b.labels)) << what << ": labels";
+  ASSERT_EQ(a.stamps.defined(), b.stamps.defined()) << what;
+  if (a.stamps.defined()) EXPECT_TRUE(torch::equal(a.stamps, b.stamps)) << what << ": stamps";
+}
+
+TEST(TrainLoader, WorkersBuildTheGtPointSetsTheTrainingThreadWould) {
+  auto ds = train_dataset();
+  LoaderOptions o;
+  o.batch_size = 2;
+  o.shuffle = true;
+  o.seed = 5;
+  o.num_workers = 2;
+  DataLoader plain(ds, o);
+  o.build_gt_points = true;
+  o.pin_memory = true;  // a no-op where CUDA cannot page-lock (this CPU build)
+  DataLoader with_gt(ds, o);
+  plain.start_epoch(1);
+  with_gt.start_epoch(1);
+  auto a = drain(plain), b = drain(with_gt);
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  const torch::Device cpu(torch::kCPU);
+  for (size_t i = 0; i < a.size(); ++i) {
+    expect_same(a[i], b[i], "batch " + std::to_string(i));
+    EXPECT_TRUE(a[i].gt_stacked.empty());  // not asked for: the trainer's fallback builds them
+    ASSERT_EQ(b[i].gt_stacked.size(), 2u);
+    ASSERT_EQ(b[i].gt_frames.size(), 2u);
+    const BatchGt from_thread = build_batch_gt(a[i], cpu), from_workers = build_batch_gt(b[i], cpu);
+    for (int64_t s = 0; s < 2; ++s) {
+      const std::string w = "batch " + std::to_string(i) + " sample " + std::to_string(s);
+      EXPECT_GT(b[i].gt_stacked[s].points.size(0), 1000) << w;  // the synthetic world is populated
+      expect_same_points(from_thread.stacked[s], from_workers.stacked[s], w + " stacked");
+      expect_same_points(b[i].gt_stacked[s], stacked_gt(a[i].occ[s], a[i].fut2cur[s], true), w + " stacked (direct)");
+      ASSERT_EQ(from_workers.frames[s].size(), static_cast<size_t>(a[i].occ.size(1))) << w;
+      for (size_t t = 0; t < from_workers.frames[s].size(); ++t)
+        expect_same_points(from_thread.frames[s][t], from_workers.frames[s][t], w + " frame " + std::to_string(t));
+    }
+    EXPECT_EQ(b[i].images.is_pinned(), can_pin_memory());
+    if (can_pin_memory()) {
+      EXPECT_TRUE(b[i].occ.is_pinned());
+      EXPECT_TRUE(b[i].gt_stacked[0].points.is_pinned());
+    }
+  }
+  // a prebuilt set that does not fit the batch's grids is refused by name, not silently used
+  SampleBatch bad = b[0];
+  bad.gt_frames[1].pop_back();
+  EXPECT_THROW(
+      {
+        try {
+          build_batch_gt(bad, cpu);
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("prebuilt GT frames"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      Error);
 }
 
 }  // namespace
