@@ -25,7 +25,10 @@ struct BackboneConfig {
     v.field("with_cp", with_cp, "activation checkpointing per bottleneck (memory only)");
     v.field("fpn_channels", fpn_channels, "FPN output channels", cfg::between(8, 4096));
     v.field("channels_last", channels_last, "channels-last backbone (GPU speed; no numerical effect)");
-    v.field("pretrained", pretrained, "optional ResNet weights file (sparseworld checkpoint format)");
+    v.field("pretrained", pretrained,
+            "ResNet weights loaded into the image backbone when a training run starts fresh: a sparseworld "
+            "checkpoint (model/img_backbone.*) or a torch.save'd {name: tensor} dict (torchvision / mmdet names, "
+            "optional img_backbone. or backbone. prefix); empty: the backbone's own random init");
   }
   void validate(const std::string& path) const {
     if (depth != 18 && depth != 34 && depth != 50 && depth != 101)

@@ -22,6 +22,7 @@
 #include "train/evaluator.h"
 #include "train/lr_schedule.h"
 #include "train/param_groups.h"
+#include "train/pretrained_backbone.h"
 #include "train/progress.h"
 #include "train/sparse_world_loss.h"
 #include "train/stop_signal.h"
@@ -212,6 +213,17 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       resumed_stamps.assign(st.data_ptr<int64_t>(), st.data_ptr<int64_t>() + st.numel());
     }
     spdlog::info("train: resumed {} at epoch {} iteration {} (step {})", resume_path, start_epoch, start_iter, global_step);
+  } else if (!cfg.model.backbone.pretrained.empty()) {  // a fresh run: the backbone starts from the given weights
+    const auto rep = load_pretrained_backbone(*model->img_backbone, cfg.model.backbone.pretrained);
+    if (main_rank)
+      spdlog::info("train: image backbone from {} ({}): {} tensors, {} others in the file ignored",
+                   cfg.model.backbone.pretrained, rep.format, rep.loaded, rep.ignored);
+  } else if (main_rank && (cfg.model.backbone.norm_eval || cfg.model.backbone.frozen_stages >= 0)) {
+    spdlog::warn("train: the image backbone starts from its random init with model.backbone.norm_eval={} and "
+                 "frozen_stages={}: frozen BatchNorm statistics (mean 0, variance 1) leave it un-normalised and frozen "
+                 "stages stay random; set model.backbone.pretrained, or train it from scratch with norm_eval=false "
+                 "and frozen_stages=-1 (docs/training.md, \"The backbone from scratch\")",
+                 cfg.model.backbone.norm_eval, cfg.model.backbone.frozen_stages);
   }
   broadcast_module(*collective, *model);
   spdlog::info("train: parameter hash {} (identical on every rank)", parameter_hash(*model));
