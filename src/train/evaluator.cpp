@@ -117,6 +117,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   std::map<int64_t, int64_t> pred_occupied;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
   std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json)
+  double image_score_change = 0, image_voxel_change = 0;  // the blank-camera diagnostic of the first sample
   model->eval();
   torch::NoGradGuard ng;
   Progress progress("eval " + split, n, 10, opts.progress);
@@ -136,6 +137,24 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     const auto& last_logits = out.layer_logits.back()[0];
     const auto& last_points = out.layer_points.back()[0];
     pred[0] = voxelize_occupancy(last_logits.index_select(0, current_rows), last_points.index_select(0, current_rows), vox).cpu();
+    if (i == 0) {
+      // Does the model look at its cameras? The same sample with blank cameras (every normalised pixel 0, i.e. the
+      // mean colour): how much the current frame's class scores move, and which share of the occupied voxels
+      // changes label. Near 0 means the model predicts a prior that ignores the images.
+      SparseWorldInputs blank = in;
+      blank.images = torch::zeros_like(in.images);
+      blank.forecast_steps = 0;
+      auto ob = model->forward(blank);
+      const auto sb = ob.layer_logits.back()[0].index_select(0, current_rows).sigmoid();
+      const auto sa = last_logits.index_select(0, current_rows).sigmoid();
+      image_score_change = (sb - sa).abs().mean().item<double>();
+      const auto vb = voxelize_occupancy(ob.layer_logits.back()[0].index_select(0, current_rows),
+                                         ob.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
+      const auto occupied = (pred[0] != kOccNumClasses - 1) | (vb != kOccNumClasses - 1);
+      const int64_t n_occ = occupied.sum().item<int64_t>();
+      image_voxel_change =
+          n_occ > 0 ? static_cast<double>(((vb != pred[0]) & occupied).sum().item<int64_t>()) / static_cast<double>(n_occ) : 0.0;
+    }
     for (int64_t k = 1; k <= F; ++k) {
       if (std::find(cfg.eval.horizons.begin(), cfg.eval.horizons.end(), k) == cfg.eval.horizons.end() && !opts.save_predictions)
         continue;
@@ -192,6 +211,8 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["occupied_voxels/gt/" + key] =
         static_cast<double>(std::accumulate(gt_hist[h].begin(), gt_hist[h].end() - 1, int64_t(0))) / static_cast<double>(n);
   }
+  sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change;
+  sum.scalars["diagnostics/blank_cameras/voxel_change"] = image_voxel_change;
   sum.scalars["miou/avg"] = ev.average_miou();
   sum.scalars["iou/avg"] = ev.average_iou();
 
@@ -238,6 +259,14 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
                             sum.scalars["occupied_voxels/pred/" + key], sum.scalars["occupied_voxels/gt/" + key]);
   }
   spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
+  const auto blank_msg = fmt::format(
+      "eval: blank cameras (first sample) change the current-frame class scores by {:.2g} on average and the labels of "
+      "{:.2f} % of its occupied voxels", image_score_change, 100 * image_voxel_change);
+  if (image_voxel_change < 0.01)
+    spdlog::warn("{}: the predictions barely depend on the images (a prior; docs/training.md, \"The backbone from scratch\")",
+                 blank_msg);
+  else
+    spdlog::info("{}", blank_msg);
   return sum;
 }
 

@@ -116,6 +116,29 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
 }
 
+// The blank-camera diagnostic of `eval`: a model whose features depend on its images moves when the cameras go
+// blank; one whose image features are constant (FPN weights all zero) gives exactly 0 for both figures.
+TEST(Trainer, EvalBlankCameraDiagnosticSeesWhetherImagesMatter) {
+  test::TempDir a;
+  Config c = tiny_config(a / "run");
+  torch::manual_seed(3);
+  SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
+  EvalRunOptions eo;
+  eo.progress = false;
+  eo.max_samples = 1;
+  auto live = evaluate_model(m, c, eo);
+  EXPECT_GT(live.scalars.at("diagnostics/blank_cameras/score_change"), 1e-6);
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : m->img_neck->parameters()) p.zero_();
+  }
+  auto dead = evaluate_model(m, c, eo);
+  EXPECT_EQ(dead.scalars.at("diagnostics/blank_cameras/score_change"), 0.0);
+  EXPECT_EQ(dead.scalars.at("diagnostics/blank_cameras/voxel_change"), 0.0);
+  EXPECT_GE(live.scalars.at("diagnostics/blank_cameras/voxel_change"), 0.0);
+  EXPECT_LE(live.scalars.at("diagnostics/blank_cameras/voxel_change"), 1.0);
+}
+
 // Every ablation overlay of configs/ablations/ trains through both phases, and the scheduling ones evaluate (what
 // scripts/ablate.sh runs); an overlay that cannot apply to this small model is refused by the config.
 TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
