@@ -1,6 +1,8 @@
 // Batch collation (see sample.h).
 #include "data/sample.h"
 
+#include <c10/core/DeviceGuard.h>
+
 #include "core/error.h"
 
 namespace sw {
@@ -62,8 +64,9 @@ bool can_pin_memory() {
   return ok;
 }
 
-SampleBatch pin_batch(SampleBatch b) {
+SampleBatch pin_batch(SampleBatch b, int cuda_device) {
   if (!can_pin_memory()) return b;
+  const c10::DeviceGuard on_device(torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(cuda_device)));
   auto pin = [](torch::Tensor& t) {
     if (t.defined() && t.device().is_cpu() && !t.is_pinned()) t = t.pin_memory();
   };

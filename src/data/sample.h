@@ -56,8 +56,10 @@ void attach_gt_points(SampleBatch& b);
 bool can_pin_memory();
 
 /// Every tensor of the batch (model inputs, GT grids, GT point sets) in page-locked host memory, so that the
-/// non-blocking copies to a CUDA device are asynchronous. Without can_pin_memory() the batch is returned as it is.
-SampleBatch pin_batch(SampleBatch b);
+/// non-blocking copies to a CUDA device are asynchronous. The pinning runs with `cuda_device` as the current device
+/// (the training process's own GPU: otherwise a loader thread would open a context on GPU 0 in every process).
+/// Without can_pin_memory() the batch is returned as it is.
+SampleBatch pin_batch(SampleBatch b, int cuda_device = 0);
 
 /// The batch with the model's inputs (images, ego2img, ego_state) on `d` (non-blocking copies); the other fields
 /// stay where they are (the losses move what they need).

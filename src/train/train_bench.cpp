@@ -125,7 +125,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
     std::vector<double> gt_ms = time_calls([&] { attach_gt_points(host); }, 1, 3);
     rep.host_gt_ms = std::accumulate(gt_ms.begin(), gt_ms.end(), 0.0) / static_cast<double>(gt_ms.size());
   }
-  if (dev.is_cuda()) host = pin_batch(std::move(host));
+  if (dev.is_cuda()) host = pin_batch(std::move(host), dev.has_index() ? dev.index() : 0);
   const PointSetLossOptions default_loss_opts = loss_options_from(cfg.train.loss);
   std::vector<int64_t> caps{mc.num_query};
   for (auto k : mc.num_fu_query) caps.push_back(k);

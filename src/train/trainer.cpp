@@ -140,6 +140,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   lo.skip_corrupt = cfg.data.on_corrupt_image == "skip";
   lo.build_gt_points = true;           // the losses' GT point sets off the training thread
   lo.pin_memory = device.is_cuda();    // asynchronous host-to-device copies
+  lo.pin_device = device.is_cuda() && device.has_index() ? device.index() : 0;
   DataLoader loader(dataset, lo);
 
   // ---- model, optimiser, scheduler ----------------------------------------------------------------
