@@ -24,6 +24,10 @@ model:
     depth: 18
     fpn_channels: 64
     with_cp: false
+    frozen_stages: -1         # trained whole, BatchNorm in training mode: there are no pretrained weights here. The
+    norm_eval: false          # reference's frozen stem + frozen BatchNorm statistics are for an ImageNet ResNet; on a
+                              # random init they left the network un-normalised, its FPN features grew to ~1e5 and the
+                              # trained model ignored its cameras (docs/training.md, "The backbone from scratch")
 data:
   dataroot: data/synth
   version: v1.0-synth
