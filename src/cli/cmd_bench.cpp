@@ -39,6 +39,8 @@ void add_loader_options(CLI::App& app, BenchArgs& a) {
   app.add_option("--gt", a.loader.gt, "[loader] load the Occ3D GT too: on, off, auto (when the files exist)")
       ->capture_default_str()->check(CLI::IsMember({"on", "off", "auto"}));
   app.add_flag("--test-transform", a.test_transform, "[loader] the test transform instead of training augmentation");
+  app.add_flag("!--worker-omp-teams", a.loader.single_threaded_workers,
+               "[loader] let every worker thread open OpenMP teams of all cores (the loader before session 6; comparison)");
   app.add_option("--extrapolate-cores", a.loader.extrapolate_cores, "[loader] cores of the host to extrapolate to")
       ->capture_default_str()->check(CLI::Range(1, 4096));
 }

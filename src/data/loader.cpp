@@ -1,13 +1,29 @@
 // Multi-threaded batch loader (see loader.h).
 #include "data/loader.h"
 
+#include <ATen/Parallel.h>
+#include <dlfcn.h>
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
 
 namespace sw {
 
+bool set_intra_op_threads_of_this_thread(int n) {
+  // omp_set_num_threads changes only the calling thread's ICV; it is looked up at run time because the OpenMP
+  // runtime is LibTorch's own (Debian's libgomp, or the copy bundled in the PyTorch wheel under another name)
+  using SetThreads = void (*)(int);
+  static const auto set_threads = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "omp_set_num_threads"));
+  if (!set_threads) return false;
+  // ATen initialises each thread's OpenMP thread count lazily, once, on the thread's first parallel call (to the
+  // process-wide setting): trigger that first, or it would undo the setting below
+  (void)at::get_num_threads();
+  set_threads(n);
+  return true;
+}
+
 namespace {
+
 uint64_t splitmix64(uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -108,6 +124,7 @@ std::optional<SampleBatch> DataLoader::load_batch(size_t b, std::exception_ptr& 
 }
 
 void DataLoader::worker_loop() {
+  if (o_.single_threaded_workers) set_intra_op_threads_of_this_thread(1);
   const size_t capacity = static_cast<size_t>(o_.num_workers) * static_cast<size_t>(o_.prefetch);
   while (true) {
     size_t b;

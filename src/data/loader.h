@@ -28,7 +28,14 @@ struct LoaderOptions {
   bool build_gt_points = false;  ///< workers also build the losses' GT point sets (attach_gt_points) when occ is loaded
   bool pin_memory = false;       ///< workers page-lock every batch (pin_batch) for asynchronous copies to a CUDA device
   int pin_device = 0;            ///< the CUDA device the batches go to (its context does the pinning)
+  bool single_threaded_workers = true;  ///< worker threads run LibTorch ops on one thread each (no OpenMP team per
+                                        ///< worker: set_intra_op_threads_of_this_thread(1))
 };
+
+/// LibTorch's intra-op thread count for the calling thread only (ATen's OpenMP parallel_for opens a team of the
+/// calling thread's OpenMP thread count, all cores by default, so N loader threads on N cores would each start an
+/// N-thread team). Returns false where LibTorch has no OpenMP runtime (nothing changed then).
+bool set_intra_op_threads_of_this_thread(int n);
 
 class DataLoader {
  public:

@@ -148,6 +148,7 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
   lo.skip_corrupt = false;
   r.gt_points = lo.build_gt_points = r.train && r.gt;  // what the trainer's loader does
   r.pinned = lo.pin_memory = r.train && can_pin_memory();
+  r.single_threaded_workers = lo.single_threaded_workers = o.single_threaded_workers;
   DataLoader loader(ds, lo);
   const int64_t epochs = (o.samples + static_cast<int64_t>(ds->size()) - 1) / static_cast<int64_t>(ds->size());
   int64_t loaded = 0;
@@ -186,6 +187,7 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
   add("gt", r.gt ? "true" : "false");
   add("gt_points", r.gt_points ? "true" : "false");
   add("pinned", r.pinned ? "true" : "false");
+  add("single_threaded_workers", r.single_threaded_workers ? "true" : "false");
   add("images_per_sample", std::to_string(r.images_per_sample));
   add("source_image", q(std::to_string(r.src_w) + "x" + std::to_string(r.src_h)));
   add("dataset_samples", std::to_string(r.dataset_samples));

@@ -23,6 +23,7 @@ struct LoaderBenchOptions {
   std::string gt = "auto";    ///< "on", "off" or "auto" (on when the first sample's labels.npz exists)
   uint64_t seed = 17;
   int extrapolate_cores = 16;
+  bool single_threaded_workers = true;  ///< LoaderOptions::single_threaded_workers (false: each worker may open OpenMP teams)
 };
 
 struct MachineInfo {
@@ -43,6 +44,7 @@ struct LoaderBenchResult {
   bool gt = false, train = false, photometric = false;
   bool gt_points = false;  ///< the workers also build the losses' GT point sets (training transform with GT, as the trainer)
   bool pinned = false;     ///< the workers page-lock each batch (training transform on a machine with CUDA, as the trainer)
+  bool single_threaded_workers = true;
   double seconds = 0, cpu_seconds = 0;
   double samples_per_second = 0;
   double samples_per_cpu_second = 0;  ///< the per-core rate

@@ -1,7 +1,10 @@
 // DataLoader: deterministic order/content independent of worker count, epoch shuffle, rank sharding,
 // corrupt-sample policy.
+#include <ATen/Parallel.h>
+
 #include <filesystem>
 #include <set>
+#include <thread>
 
 #include "core/error.h"
 #include "data/loader.h"
@@ -115,4 +118,20 @@ TEST(Loader, CorruptSamplePolicy) {
   fail.start_epoch(0);
   EXPECT_NO_THROW(fail.next());         // c = 5..10
   EXPECT_THROW(fail.next(), DataError);  // c = 11..16 contains c = 16
+}
+
+// A loader thread's intra-op thread count is its own: setting it to 1 there leaves the calling thread's alone.
+TEST(Loader, IntraOpThreadsAreSetPerThread) {
+  const int main_threads = at::get_num_threads();
+  if (main_threads < 2) GTEST_SKIP() << "LibTorch uses one intra-op thread here; nothing to tell apart";
+  int in_worker = -1;
+  bool set = false;
+  std::thread t([&] {
+    set = set_intra_op_threads_of_this_thread(1);
+    in_worker = at::get_num_threads();
+  });
+  t.join();
+  if (!set) GTEST_SKIP() << "this LibTorch has no OpenMP runtime";
+  EXPECT_EQ(in_worker, 1);
+  EXPECT_EQ(at::get_num_threads(), main_threads);
 }
