@@ -122,16 +122,23 @@ TEST(Loader, CorruptSamplePolicy) {
 
 // A loader thread's intra-op thread count is its own: setting it to 1 there leaves the calling thread's alone.
 TEST(Loader, IntraOpThreadsAreSetPerThread) {
+  const int before = at::get_num_threads();
+  at::set_num_threads(3);  // the process-wide setting a new thread starts from (ATen's lazy per-thread init)
   const int main_threads = at::get_num_threads();
-  if (main_threads < 2) GTEST_SKIP() << "LibTorch uses one intra-op thread here; nothing to tell apart";
-  int in_worker = -1;
+  int in_worker = -1, fresh_thread = -1;
+  std::thread probe([&] { fresh_thread = at::get_num_threads(); });
+  probe.join();
   bool set = false;
   std::thread t([&] {
     set = set_intra_op_threads_of_this_thread(1);
     in_worker = at::get_num_threads();
   });
   t.join();
+  const int main_after = at::get_num_threads();
+  at::set_num_threads(before);
   if (!set) GTEST_SKIP() << "this LibTorch has no OpenMP runtime";
+  EXPECT_EQ(main_threads, 3);
+  EXPECT_EQ(fresh_thread, 3);  // without the setting a worker would open 3-thread teams
   EXPECT_EQ(in_worker, 1);
-  EXPECT_EQ(at::get_num_threads(), main_threads);
+  EXPECT_EQ(main_after, 3);    // the calling thread keeps its own
 }
