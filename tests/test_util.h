@@ -51,6 +51,17 @@ inline std::string read_file(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
+/// The message of the E that `f` throws, or `none` when it throws nothing (another exception type propagates).
+template <class E, class F>
+std::string error_of(F&& f, const std::string& none = "") {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return none;
+}
+
 /// Path of the built `sparseworld` program.
 inline std::string sw_bin() {
   const char* env = std::getenv("SW_BIN");

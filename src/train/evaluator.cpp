@@ -134,9 +134,8 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     in.forecast_steps = F;
     auto out = model->forward(in);
     std::map<int64_t, torch::Tensor> pred;
-    const auto& last_logits = out.layer_logits.back()[0];
-    const auto& last_points = out.layer_points.back()[0];
-    pred[0] = voxelize_occupancy(last_logits.index_select(0, current_rows), last_points.index_select(0, current_rows), vox).cpu();
+    const auto cur_logits = out.layer_logits.back()[0].index_select(0, current_rows);
+    pred[0] = voxelize_occupancy(cur_logits, out.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
     if (i == 0) {
       // Does the model look at its cameras? The same sample with blank cameras (every normalised pixel 0, i.e. the
       // mean colour): how much the current frame's class scores move, and which share of the occupied voxels
@@ -145,11 +144,9 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       blank.images = torch::zeros_like(in.images);
       blank.forecast_steps = 0;
       auto ob = model->forward(blank);
-      const auto sb = ob.layer_logits.back()[0].index_select(0, current_rows).sigmoid();
-      const auto sa = last_logits.index_select(0, current_rows).sigmoid();
-      image_score_change = (sb - sa).abs().mean().item<double>();
-      const auto vb = voxelize_occupancy(ob.layer_logits.back()[0].index_select(0, current_rows),
-                                         ob.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
+      const auto blank_logits = ob.layer_logits.back()[0].index_select(0, current_rows);
+      image_score_change = (blank_logits.sigmoid() - cur_logits.sigmoid()).abs().mean().item<double>();
+      const auto vb = voxelize_occupancy(blank_logits, ob.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
       const auto occupied = (pred[0] != kOccNumClasses - 1) | (vb != kOccNumClasses - 1);
       const int64_t n_occ = occupied.sum().item<int64_t>();
       image_voxel_change =

@@ -31,21 +31,21 @@ BatchGt build_batch_gt(const SampleBatch& batch, const torch::Device& device) {
     if (p.stamps.defined()) p.stamps = p.stamps.to(device, /*non_blocking=*/true);
     return p;
   };
-  if (static_cast<int64_t>(batch.gt_stacked.size()) == B && static_cast<int64_t>(batch.gt_frames.size()) == B) {
-    for (int64_t b = 0; b < B; ++b) {  // built by the loader's workers (attach_gt_points)
-      SW_CHECK(static_cast<int64_t>(batch.gt_frames[b].size()) == F1, "build_batch_gt: sample ", b, " has ",
-               batch.gt_frames[b].size(), " prebuilt GT frames, the batch's occ has ", F1);
-      gt.stacked.push_back(to(batch.gt_stacked[b]));
-      std::vector<OccPoints> frames;
-      for (const OccPoints& p : batch.gt_frames[b]) frames.push_back(to(p));
-      gt.frames.push_back(std::move(frames));
-    }
-    return gt;
+  // the loader's workers normally built them (attach_gt_points); otherwise build them here, the same way
+  SampleBatch local;
+  const SampleBatch* src = &batch;
+  if (static_cast<int64_t>(batch.gt_stacked.size()) != B || static_cast<int64_t>(batch.gt_frames.size()) != B) {
+    local.occ = batch.occ;
+    local.fut2cur = batch.fut2cur;
+    attach_gt_points(local);
+    src = &local;
   }
   for (int64_t b = 0; b < B; ++b) {
-    gt.stacked.push_back(to(stacked_gt(batch.occ[b], batch.fut2cur[b], /*temporal_filter=*/true)));
+    SW_CHECK(static_cast<int64_t>(src->gt_frames[b].size()) == F1, "build_batch_gt: sample ", b, " has ",
+             src->gt_frames[b].size(), " prebuilt GT frames, the batch's occ has ", F1);
+    gt.stacked.push_back(to(src->gt_stacked[b]));
     std::vector<OccPoints> frames;
-    for (int64_t t = 0; t < F1; ++t) frames.push_back(to(occ_points(batch.occ[b][t])));
+    for (const OccPoints& p : src->gt_frames[b]) frames.push_back(to(p));
     gt.frames.push_back(std::move(frames));
   }
   return gt;

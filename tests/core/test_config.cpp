@@ -8,14 +8,7 @@ namespace {
 using test::TempDir;
 using test::write_file;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "<no ConfigError thrown>";
-}
+std::string error_of(const std::function<void()>& f) { return test::error_of<ConfigError>(f, "<no ConfigError thrown>"); }
 
 TEST(Config, DefaultsArePaperMainConfig) {
   Config c = load_config("");

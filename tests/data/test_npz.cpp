@@ -19,14 +19,7 @@ std::array<int64_t, 18> histogram(const std::vector<uint8_t>& v) {
   for (uint8_t x : v) h[x]++;
   return h;
 }
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const std::function<void()>& fn) { return sw::test::error_of<DataError>(fn); }
 }  // namespace
 
 TEST(Npz, RealOcc3DFrames) {

@@ -88,12 +88,7 @@ TEST(EvalOcc, ScoresTreeWithAndWithoutMask) {
 
 template <class F>
 std::string error_of(F f) {
-  try {
-    f();
-  } catch (const sw::DataError& e) {
-    return e.what();
-  }
-  return "<no DataError>";
+  return sw::test::error_of<sw::DataError>(f, "<no DataError>");
 }
 
 TEST(EvalOcc, BadInputsGiveClearErrors) {

@@ -38,14 +38,7 @@ void write_state_dict(const std::string& path, const std::map<std::string, torch
   std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const std::function<void()>& f) { return test::error_of<DataError>(f); }
 
 TEST(PretrainedBackbone, LoadsTheBackboneOfASparseWorldCheckpoint) {
   test::TempDir d;
