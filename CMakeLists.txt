@@ -20,7 +20,7 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(SwDependencies)
 
 # ---- one static library per area (src/<area>), acyclic dependencies ----------------------------
-# core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data <- eval;  everything <- train <- deploy
+# core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;  everything <- train <- deploy
 # eval, data <- viz
 set(SW_AREA_DEPS_core "")
 set(SW_AREA_DEPS_data "sw_core")
@@ -28,7 +28,7 @@ set(SW_AREA_DEPS_synth "sw_core")
 set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
 set(SW_AREA_DEPS_losses "sw_ops")
-set(SW_AREA_DEPS_eval "sw_data")
+set(SW_AREA_DEPS_eval "sw_data;sw_ops")
 set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth")
 set(SW_AREA_DEPS_deploy "sw_train")
 set(SW_AREA_DEPS_viz "sw_eval;sw_data")
@@ -65,6 +65,11 @@ if(SW_WITH_CUDA)
 endif()
 if(SW_HAVE_OPENCV)
   target_compile_definitions(sw_core PUBLIC SW_HAVE_OPENCV=1)
+endif()
+if(SW_HAVE_TORCH_PROFILER)
+  # only the one translation unit that includes the profiler headers (outside the precompiled header)
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/train/op_profile.cpp" PROPERTIES
+                              COMPILE_DEFINITIONS SW_HAVE_TORCH_PROFILER=1 SKIP_PRECOMPILE_HEADERS ON)
 endif()
 add_library(sparseworld_core INTERFACE)
 foreach(area IN LISTS SW_AREAS)

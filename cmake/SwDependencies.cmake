@@ -107,6 +107,35 @@ if(SW_SANITIZE)
   endforeach()
 endif()
 
+# LibTorch's own profiler (src/train/op_profile.cpp, `bench --profile`): its C++ API is internal, so check at
+# configure time that the calls the module makes compile against this LibTorch; without it the module reports
+# that it is not compiled in instead of breaking the build.
+include(CheckCXXSourceCompiles)
+set(CMAKE_REQUIRED_INCLUDES ${TORCH_INCLUDE_DIRS})
+set(CMAKE_REQUIRED_FLAGS "-std=c++17 ${TORCH_CXX_FLAGS}")
+set(_sw_try_type "${CMAKE_TRY_COMPILE_TARGET_TYPE}")
+set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
+check_cxx_source_compiles([=[
+#include <set>
+#include <torch/csrc/autograd/profiler_kineto.h>
+namespace prof = torch::autograd::profiler;
+int probe() {
+  std::set<prof::ActivityType> a{prof::ActivityType::CPU, prof::ActivityType::CUDA};
+  const prof::ProfilerConfig c(prof::ProfilerState::KINETO, false, false, false, false, false);
+  prof::prepareProfiler(c, a);
+  prof::enableProfiler(c, a);
+  std::unique_ptr<prof::ProfilerResult> r = prof::disableProfiler();
+  double us = 0;
+  for (const auto& e : r->events())
+    us += static_cast<double>(e.durationUs()) + (e.deviceType() == c10::DeviceType::CPU) + e.name().size();
+  r->save("trace.json");
+  return static_cast<int>(us);
+}
+]=] SW_HAVE_TORCH_PROFILER)
+set(CMAKE_TRY_COMPILE_TARGET_TYPE "${_sw_try_type}")
+unset(CMAKE_REQUIRED_INCLUDES)
+unset(CMAKE_REQUIRED_FLAGS)
+
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}" CACHE STRING "" FORCE)
@@ -116,4 +145,5 @@ function(sw_apply_warnings target)
   target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wno-unused-parameter>)
 endfunction()
 
-message(STATUS "SparseWorld: LibTorch ${Torch_VERSION}, CUDA sources ${SW_WITH_CUDA}, OpenCV ${SW_HAVE_OPENCV}")
+message(STATUS "SparseWorld: LibTorch ${Torch_VERSION}, CUDA sources ${SW_WITH_CUDA}, OpenCV ${SW_HAVE_OPENCV}, "
+               "profiler API ${SW_HAVE_TORCH_PROFILER}")

@@ -12,9 +12,9 @@
 #           default 4); resumable: a later call on the warm machine continues; metrics and logs copied to $OUT/ablate
 #   sweep:  the same world + scripts/sweep.sh SW_SWEEP (default scripts/sweeps/forecast.txt) for SW_SWEEP_SEEDS
 #           (default 17,2), SW_SWEEP_JOBS at once (default 6); resumable; table and metrics copied to $OUT/sweep
-#   profile: nsys profile of bench --mode train (finetune, batch 2, SW_PROFILE_VARIANT, default fast/fp32):
-#           kernel / CUDA API / copy / OS-runtime summaries
-#   profile_infer: nsys profile of bench --mode infer (SW_PROFILE_INFER_VARIANT, default fast-fp32/streaming, eager)
+#   profile: bench --mode train --profile (LibTorch's profiler), finetune, batch 2, SW_PROFILE_VARIANT (fast/bf16):
+#           per-kernel and per-operator tables in $OUT/profile_train
+#   profile_infer: bench --mode infer --profile, SW_PROFILE_INFER_VARIANT (fast/streaming,fast/streaming+graph)
 #   SW_BENCH_MODES may name infer-novox: the inference benchmark without the 7 voxelisations (network only)
 #   loader: a synthetic world at the paper's camera size (1600x900) + bench --mode loader with one worker per core
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
@@ -113,37 +113,29 @@ if has loader && [ -x "$B/sparseworld" ]; then
       | tee -a "$OUT/summary.txt"
   done
 fi
+# profile / profile_infer: LibTorch's own profiler (bench --profile; the GPU image has no nsys): per-kernel and
+# per-operator tables of a few iterations per variant, copied to $OUT/profile_{train,infer}/*.md (the Chrome
+# traces stay in /tmp: they are large)
+profile_stage() {  # name, minimum seconds left, bench arguments...
+  local name=$1 need=$2; shift 2
+  if [ "$(left)" -lt "$need" ]; then echo "$name: not run (deadline)" | tee -a "$OUT/summary.txt"; return; fi
+  rm -rf "/tmp/sw_$name"; mkdir -p "$OUT/$name"
+  timeout "$(( $(left) - 15 ))" "$B/sparseworld" bench --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+    --device cuda --profile "/tmp/sw_$name" "$@" > "$OUT/$name/bench.json" 2> "$OUT/$name/bench.txt"
+  echo "$name: rc=$?" | tee -a "$OUT/summary.txt"
+  cp /tmp/sw_"$name"/*.md "$OUT/$name/" 2>/dev/null
+  grep -h "profiled" "$OUT/$name/bench.txt" | tee -a "$OUT/summary.txt"
+  for f in "$OUT/$name"/*.md; do [ -f "$f" ] && { echo "== $(basename "$f")"; sed -n 1,20p "$f"; } >> "$OUT/summary.txt"; done
+}
 if has profile && [ -x "$B/sparseworld" ]; then
-  # where one finetuning step of the paper config spends its GPU time (kernel, API and copy summaries)
-  NSYS="$(command -v nsys || ls -d /usr/local/cuda*/bin/nsys /opt/nvidia/nsight-systems*/bin/nsys 2>/dev/null | head -1)"
-  if [ -z "$NSYS" ]; then echo "profile: nsys not found" | tee -a "$OUT/summary.txt"
-  elif [ "$(left)" -lt 90 ]; then echo "profile: not run (deadline)" | tee -a "$OUT/summary.txt"
-  else
-    timeout "$(( $(left) - 30 ))" "$NSYS" profile --trace=cuda,nvtx,osrt --sample=none --cpuctxsw=none -f true \
-      -o /tmp/sw_prof "$B/sparseworld" bench --mode train --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
-      --device cuda --variants "${SW_PROFILE_VARIANT:-fast/fp32}" --phase finetune --batch 2 --steps 4 --model-warmup 2 \
-      > "$OUT/profile_bench.json" 2> "$OUT/profile_bench.txt"
-    echo "profile: rc=$?" | tee -a "$OUT/summary.txt"
-    "$NSYS" stats --report cuda_gpu_kern_sum,cuda_api_sum,cuda_gpu_mem_time_sum,osrt_sum --format csv \
-      -o "$OUT/prof" /tmp/sw_prof.nsys-rep > "$OUT/profile_stats.txt" 2>&1
-    for f in "$OUT"/prof_*.csv; do [ -f "$f" ] && { echo "== $(basename "$f")"; head -16 "$f"; } | tee -a "$OUT/summary.txt"; done
-  fi
+  # one finetuning step of the paper config at batch 2 (SW_PROFILE_VARIANT, default fast/bf16)
+  profile_stage profile_train 90 --mode train --variants "${SW_PROFILE_VARIANT:-fast/bf16}" --phase finetune --batch 2 \
+    --steps 3 --model-warmup 2 --profile-iters 2
 fi
 if has profile_infer && [ -x "$B/sparseworld" ]; then
-  # where one streaming inference of the paper config spends its GPU time (eager, so every kernel is named)
-  NSYS="$(command -v nsys || ls -d /usr/local/cuda*/bin/nsys /opt/nvidia/nsight-systems*/bin/nsys 2>/dev/null | head -1)"
-  if [ -z "$NSYS" ]; then echo "profile_infer: nsys not found" | tee -a "$OUT/summary.txt"
-  elif [ "$(left)" -lt 80 ]; then echo "profile_infer: not run (deadline)" | tee -a "$OUT/summary.txt"
-  else
-    timeout "$(( $(left) - 30 ))" "$NSYS" profile --trace=cuda,osrt --sample=none --cpuctxsw=none -f true \
-      -o /tmp/sw_prof_inf "$B/sparseworld" bench --mode infer --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
-      --device cuda --variants "${SW_PROFILE_INFER_VARIANT:-fast-fp32/streaming}" --steps 10 --model-warmup 2 \
-      > "$OUT/profile_infer_bench.json" 2> "$OUT/profile_infer_bench.txt"
-    echo "profile_infer: rc=$?" | tee -a "$OUT/summary.txt"
-    "$NSYS" stats --report cuda_gpu_kern_sum,cuda_api_sum --format csv \
-      -o "$OUT/prof_inf" /tmp/sw_prof_inf.nsys-rep > "$OUT/profile_infer_stats.txt" 2>&1
-    for f in "$OUT"/prof_inf_*.csv; do [ -f "$f" ] && { echo "== $(basename "$f")"; head -25 "$f"; } | tee -a "$OUT/summary.txt"; done
-  fi
+  # streaming inference, eager and replayed as a graph (SW_PROFILE_INFER_VARIANT)
+  profile_stage profile_infer 60 --mode infer --variants "${SW_PROFILE_INFER_VARIANT:-fast/streaming,fast/streaming+graph}" \
+    --steps 10 --model-warmup 3 --profile-iters 5
 fi
 synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
   AD="$ROOT/data/synth"

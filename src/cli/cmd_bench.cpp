@@ -68,6 +68,11 @@ void add_model_options(CLI::App& app, BenchArgs& a) {
       ->check(CLI::Range(1, 256));
   app.add_option("--variants", a.variants, "[infer, train] comma-separated variant names (default: all for the device)");
   app.add_flag("!--no-voxelize", a.model.with_voxelize, "[infer] time the network only (no voxelisation)");
+  app.add_option("--profile", a.model.profile_dir,
+                 "[infer, train] after timing, profile each variant with LibTorch's profiler: DIR/<variant>.md "
+                 "(CUDA kernels, CPU operators) and DIR/<variant>.trace.json");
+  app.add_option("--profile-iters", a.model.profile_iters, "[infer, train] iterations profiled per variant")
+      ->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--phase", a.model.phase, "[train] pretrain, finetune (K = F forecast steps) or both")
       ->capture_default_str()->check(CLI::IsMember({"pretrain", "finetune", "both"}));
 }

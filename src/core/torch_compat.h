@@ -95,3 +95,14 @@ inline void set_cpu_rng_state(const at::Tensor& state) {
 #define SW_ALLOCATOR_ALLOCATE_CONST const
 #define SW_ALLOCATOR_NEEDS_COPY_DATA 0
 #endif
+
+namespace sw::compat {
+
+/// Duration in microseconds of a LibTorch profiler event (torch::autograd::profiler::KinetoEvent; a template so
+/// that this header does not pull in the profiler). 1.13 and 2.x both have durationUs(); 2.x also durationNs().
+template <class KinetoEvent>
+double profiler_event_us(const KinetoEvent& e) {
+  return static_cast<double>(e.durationUs());
+}
+
+}  // namespace sw::compat

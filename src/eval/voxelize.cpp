@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "eval/eval_config.h"
 #include "models/model_config.h"
+#include "ops/cuda_ops.h"
 
 namespace sw {
 
@@ -208,7 +209,18 @@ torch::Tensor voxelize_occupancy(const torch::Tensor& logits, const torch::Tenso
   SW_CHECK(logits.device() == points_norm.device(), "voxelize_occupancy: logits on ", logits.device(),
            " but points on ", points_norm.device());
   torch::NoGradGuard no_grad;
-  return voxelize_with_thresholds(logits, points_norm, opts, threshold_tensor(opts, logits.device()));
+  const torch::Tensor& thr = threshold_tensor(opts, logits.device());
+  if (logits.is_cuda() && ops::cuda_ops_available() && opts.num_classes() <= 32) {
+    ops::VoxelizeParams p;
+    p.pc_range = opts.pc_range;
+    p.voxel_size = opts.voxel_size;
+    p.dims = opts.grid_dims();
+    p.spread_thr = opts.spread_thr;
+    p.ctr_dist_thr = opts.ctr_dist_thr;
+    p.padding = opts.padding;
+    return ops::voxelize_cuda(logits, points_norm, thr, p);  // the fused kernels (ops/voxelize_kernel.cu)
+  }
+  return voxelize_with_thresholds(logits, points_norm, opts, thr);
 }
 
 torch::Tensor voxelize_with_thresholds(const torch::Tensor& logits, const torch::Tensor& points_norm,

@@ -1,7 +1,8 @@
 // Query points + class logits of one sample -> 200x200x16 semantic occupancy grid (model-spec 9,
 // data-eval-spec 5.3, the reference's `OPUSHead.get_occ`). One function shared by evaluation, inference and
-// export; torch ops only, so it runs on the device of its inputs (CPU or CUDA) and needs no host sync except
-// where torch itself does (boolean masking).
+// export. voxelize_occupancy() runs on the device of its inputs: on CUDA with the kernels enabled it is the
+// fused kernels of ops/voxelize_kernel.cu (ops::voxelize_cuda), else the ATen ops below (the reference, also
+// what the traced export records); neither needs a host sync.
 //
 // Frames and units: points are NORMALISED w.r.t. pc_range (n = (p - p_min) / (p_max - p_min) per axis, not
 // clamped), in the ego frame the grid belongs to (current frame, or future frame k for forecast step k).
@@ -35,7 +36,8 @@ struct VoxelizeOptions {
   void validate() const;  ///< throws ConfigError on a malformed range / threshold list
 };
 
-/// The whole get_occ routine for one sample.
+/// The whole get_occ routine for one sample (fused CUDA kernels when the inputs are on CUDA and
+/// ops::cuda_ops_available(), else voxelize_with_thresholds()).
 ///   logits:      (Q, R, C) class logits (any float dtype, converted to float32)
 ///   points_norm: (Q, R, 3) normalised point positions, same device
 /// Returns (X, Y, Z) uint8 labels in 0..C (C = free) on the input device.

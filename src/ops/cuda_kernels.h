@@ -39,4 +39,28 @@ void msmv_sampling_backward(const LevelPtrs& feats, const float* loc, const floa
 void nearest_neighbor(const float* query, int64_t n, const float* ref, int64_t m, int64_t* index, float* dist2,
                       cudaStream_t stream);
 
+/// Grid and rule constants of the fused voxelisation, as the float32 values the ATen path computes with:
+/// decode p = n * range + pmin per axis; voxel index = floor((p - pmin) / voxel_size).
+struct VoxelGridParams {
+  float range[3];
+  float pmin[3];
+  float voxel_size;
+  int dims[3];
+  float spread_thr;
+  float ctr_dist_thr;
+  bool padding;
+};
+constexpr int kMaxVoxelClasses = 32;
+
+/// Steps 1-4 of get_occ for q queries x r points with c <= kMaxVoxelClasses classes: logits (q, r, c) and
+/// normalised points (q, r, 3) float32, thresholds thr (c,) on the device; the per-class max of the kept
+/// points' scores is scattered into occ (dims[0] * dims[1] * dims[2], c) float32, which the caller zeroes.
+void voxelize_points(const float* logits, const float* points_norm, int q, int r, int c, const float* thr,
+                     const VoxelGridParams& g, float* occ, cudaStream_t stream);
+
+/// Steps 5-6: closing with restore (when g.padding; `dilated` is scratch of occ's size, unused otherwise) and
+/// the label arg-max into labels (dims[0] * dims[1] * dims[2],) uint8, c = free.
+void voxelize_close_and_label(const float* occ, float* dilated, const float* thr, int c, const VoxelGridParams& g,
+                              unsigned char* labels, cudaStream_t stream);
+
 }  // namespace sw::ops::cuda

@@ -5,6 +5,7 @@
 #include "core/error.h"
 
 #ifdef SW_WITH_CUDA
+#include <c10/cuda/CUDAException.h>
 #include <c10/cuda/CUDAStream.h>
 
 #include "ops/cuda_kernels.h"
@@ -104,8 +105,52 @@ std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tenso
                          dist.data_ptr<float>(), c10::cuda::getCurrentCUDAStream().stream());
   return {index, dist};
 }
+torch::Tensor voxelize_cuda(const torch::Tensor& logits, const torch::Tensor& points_norm, const torch::Tensor& thr,
+                            const VoxelizeParams& params) {
+  SW_CHECK(logits.is_cuda() && points_norm.device() == logits.device() && thr.device() == logits.device(),
+           "voxelize_cuda: logits, points and thresholds on one CUDA device, got ", logits.device(), ", ",
+           points_norm.device(), ", ", thr.device());
+  SW_CHECK(logits.dim() == 3 && points_norm.dim() == 3 && points_norm.size(2) == 3 &&
+               logits.size(0) == points_norm.size(0) && logits.size(1) == points_norm.size(1),
+           "voxelize_cuda: expected logits (Q, R, C) and points (Q, R, 3), got ", logits.sizes(), " and ",
+           points_norm.sizes());
+  const int64_t c = logits.size(2);
+  SW_CHECK(c >= 1 && c <= cuda::kMaxVoxelClasses, "voxelize_cuda: 1..", cuda::kMaxVoxelClasses, " classes, got ", c);
+  SW_CHECK(thr.dim() == 1 && thr.size(0) == c && thr.scalar_type() == torch::kFloat, "voxelize_cuda: ", c,
+           " float32 thresholds expected, got ", thr.sizes(), " ", thr.scalar_type());
+  cuda::VoxelGridParams g{};
+  for (int a = 0; a < 3; ++a) {
+    // the float32 scalars the ATen path multiplies and adds with (double scalars cast to the tensor's type)
+    g.range[a] = static_cast<float>(params.pc_range[a + 3] - params.pc_range[a]);
+    g.pmin[a] = static_cast<float>(params.pc_range[a]);
+    SW_CHECK(params.dims[a] > 0 && params.dims[a] < (int64_t{1} << 20), "voxelize_cuda: grid size ", params.dims[a],
+             " on axis ", a);
+    g.dims[a] = static_cast<int>(params.dims[a]);
+  }
+  g.voxel_size = static_cast<float>(params.voxel_size);
+  g.spread_thr = static_cast<float>(params.spread_thr);
+  g.ctr_dist_thr = static_cast<float>(params.ctr_dist_thr);
+  g.padding = params.padding;
+  const auto l = logits.to(torch::kFloat).contiguous(), p = points_norm.to(torch::kFloat).contiguous();
+  const auto t = thr.contiguous();
+  const int64_t nvox = params.dims[0] * params.dims[1] * params.dims[2];
+  auto occ = torch::zeros({nvox, c}, l.options());
+  auto dilated = params.padding ? torch::empty({nvox, c}, l.options()) : torch::Tensor();
+  auto labels = torch::empty({params.dims[0], params.dims[1], params.dims[2]}, l.options().dtype(torch::kUInt8));
+  const auto stream = c10::cuda::getCurrentCUDAStream().stream();
+  cuda::voxelize_points(l.data_ptr<float>(), p.data_ptr<float>(), static_cast<int>(l.size(0)),
+                        static_cast<int>(l.size(1)), static_cast<int>(c), t.data_ptr<float>(), g,
+                        occ.data_ptr<float>(), stream);
+  cuda::voxelize_close_and_label(occ.data_ptr<float>(), params.padding ? dilated.data_ptr<float>() : nullptr,
+                                 t.data_ptr<float>(), static_cast<int>(c), g, labels.data_ptr<uint8_t>(), stream);
+  C10_CUDA_KERNEL_LAUNCH_CHECK();
+  return labels;
+}
 #else
 bool cuda_ops_available() { return false; }
+torch::Tensor voxelize_cuda(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&, const VoxelizeParams&) {
+  SW_THROW(Error, "voxelize_cuda: this build has no CUDA kernels");
+}
 torch::Tensor msmv_sampling_cuda(const std::vector<torch::Tensor>&, const torch::Tensor&, const torch::Tensor&) {
   SW_THROW(Error, "msmv_sampling_cuda: this build has no CUDA kernels");
 }

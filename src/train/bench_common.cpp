@@ -4,12 +4,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "core/strings.h"
 #include "core/torch_compat.h"
+#include "train/op_profile.h"
 
 #ifdef SW_WITH_CUDA
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -189,6 +193,35 @@ std::vector<double> time_calls(const std::function<void()>& call, int64_t warmup
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   return ms;
+}
+
+void profile_variant(const std::function<void()>& step, const ModelBenchOptions& o, const torch::Device& d,
+                     ModelBenchRow& r) {
+  if (o.profile_dir.empty()) return;
+  std::filesystem::create_directories(o.profile_dir);
+  std::string stem = r.name;
+  for (char& ch : stem)
+    if (ch == ' ' || ch == '/' || ch == '+') ch = '_';
+  const std::filesystem::path dir(o.profile_dir);
+  ProfileSummary s;
+  try {
+    s = profile_calls(step, o.profile_iters, d.is_cuda(), (dir / (stem + ".trace.json")).string());
+  } catch (const std::exception& e) {
+    // e.g. a trace that cannot be saved by a LibTorch without Kineto (Debian's 1.13): the tables are still wanted
+    std::string why = e.what();
+    why = why.substr(0, why.find('\n'));
+    spdlog::warn("bench {}: profile with trace failed ({}); profiling again without the trace", r.name, why);
+    s = profile_calls(step, o.profile_iters, d.is_cuda());
+  }
+  r.profile_busy_ms = s.device_busy_ms_per_iter;
+  r.profile_wall_ms = s.wall_ms_per_iter;
+  const std::filesystem::path md = dir / (stem + ".md");
+  std::ofstream f(md);
+  SW_CHECK(f.good(), "bench --profile: cannot write ", md.string());
+  f << "# " << r.name << " (" << r.precision << ", batch " << o.batch << ", " << device_name(d) << ")\n\n"
+    << "Timed: " << r.mean_ms << " ms mean per iteration.\n" << s.table(30);
+  spdlog::info("bench {}: profiled {} calls: {:.2f} ms device busy of {:.2f} ms wall per call -> {}", r.name,
+               s.iterations, s.device_busy_ms_per_iter, s.wall_ms_per_iter, md.string());
 }
 
 void set_timing(ModelBenchRow& r, const std::vector<double>& ms, int64_t batch, const torch::Device& d) {

@@ -73,6 +73,12 @@ void conv_weights_channels_last(torch::nn::Module& m);
 /// `warmup` untimed calls, then `steps` timed ones (ms each).
 std::vector<double> time_calls(const std::function<void()>& call, int64_t warmup, int64_t steps);
 
+/// With o.profile_dir set: profiles o.profile_iters calls of `step` (train/op_profile.h), writes
+/// <dir>/<row name>.md and .trace.json (spaces and slashes in the name become '_') and fills
+/// r.profile_busy_ms / profile_wall_ms. Does nothing when profile_dir is empty.
+void profile_variant(const std::function<void()>& step, const ModelBenchOptions& o, const torch::Device& d,
+                     ModelBenchRow& r);
+
 /// mean / p50 / p90 of `ms`, fps = batch per mean latency, peak memory of `d`.
 void set_timing(ModelBenchRow& r, const std::vector<double>& ms, int64_t batch, const torch::Device& d);
 

@@ -48,7 +48,8 @@ std::vector<Variant> all_variants(bool cuda) {
             {"fast/full", true, true, true, false, true},
             {"fast/streaming", true, true, true, true, true},
             {"fast-fp32/streaming", false, true, true, true, true},
-            {"fast/streaming+graph", true, true, true, true, true, true}};
+            {"fast/streaming+graph", true, true, true, true, true, true},
+            {"fast-fp32/streaming+graph", false, true, true, true, true, true}};
   }
   return {{"c10-allocator/full", false, false, false, false, false},
           {"c10-allocator/streaming", false, false, false, true, false},
@@ -214,6 +215,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     r.note = note;
     set_timing(r, ms, o.batch, dev);
     spdlog::info("bench infer {}: {:.1f} ms mean, {:.2f} FPS", r.name, r.mean_ms, r.fps);
+    profile_variant(step, o, dev, r);
     rep.rows.push_back(r);
   }
   ops::set_cuda_kernels_enabled(true);
@@ -238,6 +240,7 @@ std::string ModelBenchReport::json() const {
        << ", \"caching_cpu_allocator\": " << (r.caching_cpu_allocator ? "true" : "false") << ", \"mean_ms\": " << r.mean_ms
        << ", \"p50_ms\": " << r.p50_ms << ", \"p90_ms\": " << r.p90_ms << ", \"fps\": " << r.fps
        << ", \"cuda_graph\": " << (r.graph ? "true" : "false") << ", \"peak_mem_mb\": " << r.peak_mem_mb
+       << ", \"profile_busy_ms\": " << r.profile_busy_ms << ", \"profile_wall_ms\": " << r.profile_wall_ms
        << ", \"note\": \"" << r.note << "\"}";
   }
   os << "]}";

@@ -29,6 +29,10 @@ struct ModelBenchOptions {
   bool with_voxelize = true;    ///< include the 7 voxelisations (end to end); off = network only
   std::vector<std::string> variants;  ///< names to run (empty = all for the device)
   std::string phase = "both";   ///< train mode: pretrain, finetune or both
+  /// When set: after timing, each variant runs profile_iters more iterations under LibTorch's profiler
+  /// (train/op_profile.h) and writes <dir>/<variant>.md (kernel and operator tables) and <dir>/<variant>.trace.json.
+  std::string profile_dir;
+  int64_t profile_iters = 3;
 };
 
 struct ModelBenchRow {
@@ -40,6 +44,9 @@ struct ModelBenchRow {
   double peak_mem_mb = 0;       ///< CUDA: peak allocated by the caching allocator; CPU: process peak RSS so far
   bool graph = false;           ///< head replayed as a CUDA graph
   std::string note;             ///< e.g. why a graph capture fell back to eager
+  /// With --profile: device busy time (sum of CUDA kernel / copy durations) and host wall time per iteration
+  /// while profiled; 0 when not profiled or no device events were recorded.
+  double profile_busy_ms = 0, profile_wall_ms = 0;
 };
 
 struct ModelBenchReport {

@@ -193,6 +193,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       set_timing(r, ms, o.batch, dev);
       spdlog::info("bench train {}: {:.1f} ms per step, {:.2f} samples/s, loss {:.3f}, peak {:.0f} MB", r.name,
                    r.mean_ms, r.fps, last_loss, r.peak_mem_mb);
+      profile_variant(step, o, dev, r);
       rep.rows.push_back(r);
     }
   }

@@ -8,6 +8,7 @@
 #include "eval/eval_config.h"
 #include "eval/voxelize.h"
 #include "models/model_config.h"
+#include "ops/cuda_ops.h"
 
 namespace {
 
@@ -248,6 +249,96 @@ TEST(Voxelize, RejectsBadShapes) {
   VoxelizeOptions o;
   EXPECT_THROW(sw::voxelize_occupancy(torch::zeros({2, 3, 16}), torch::zeros({2, 3, 3}), o), sw::Error);
   EXPECT_THROW(sw::voxelize_occupancy(torch::zeros({2, 3, 17}), torch::zeros({2, 4, 3}), o), sw::Error);
+}
+
+// ---- the fused CUDA kernels (ops/voxelize_kernel.cu) against the ATen path, on the GPU machine -------------
+
+// Random predictions shaped like the model's: Q queries of R points scattered around a centre (some queries
+// partly outside the grid, some points beyond the centroid distance), logits such that every class wins
+// somewhere, manmade / vegetation often (the spread rule), a quarter of the points above their threshold.
+std::pair<torch::Tensor, torch::Tensor> random_prediction(int64_t q, int64_t r, int64_t c, uint64_t seed) {
+  torch::manual_seed(seed);
+  const auto centre = torch::rand({q, 1, 3}) * 1.1 - 0.05;
+  const auto spread = torch::tensor({0.02f, 0.02f, 0.2f}).view({1, 1, 3}) * (torch::rand({q, 1, 1}) * 2);
+  auto pts = centre + torch::randn({q, r, 3}) * spread;
+  // a few points exactly on voxel faces (normalised k / 200 in x and y): the floor division's edge
+  pts.index_put_({torch::indexing::Slice(0, 20), 0, torch::indexing::Slice(0, 2)},
+                 torch::randint(0, 200, {20, 2}, torch::kFloat) / 200.0);
+  auto logits = torch::randn({q, r, c}) * 1.5 - 2.0;
+  const auto winner = torch::randint(0, c, {q, 1, 1}, torch::kLong);
+  const auto spread_cls = torch::full({q, 1, 1}, std::min<int64_t>(15, c - 1), torch::kLong) +
+                          torch::randint(0, 2, {q, 1, 1}, torch::kLong);
+  const auto cls = torch::where(torch::rand({q, 1, 1}) < 0.4, spread_cls.clamp_max(c - 1), winner);
+  logits.scatter_add_(2, cls.expand({q, r, 1}), torch::randn({q, r, 1}) + 2.0);
+  logits[3][5][2] = std::nanf("");  // a NaN logit drops its point in both paths
+  return {logits, pts};
+}
+
+// The parity test below is only as good as its inputs: on the CPU path, check that they exercise every rule
+// (many occupied voxels of most classes; the spread rule, the centroid distance and the closing each change
+// the result; points outside the grid).
+TEST(Voxelize, RandomPredictionsExerciseEveryRule) {
+  VoxelizeOptions o;
+  auto [logits, pts] = random_prediction(1040, 48, 17, 1);
+  const auto base = sw::voxelize_occupancy(logits, pts, o);
+  const int64_t occupied = (base != 17).sum().item<int64_t>();
+  EXPECT_GT(occupied, 2000);
+  EXPECT_GE(std::get<0>(at::_unique(base.flatten())).numel(), 15);
+  auto changed = [&](VoxelizeOptions v) { return (sw::voxelize_occupancy(logits, pts, v) != base).sum().item<int64_t>(); };
+  VoxelizeOptions v = o;
+  v.spread_thr = 1e9;  // factor 1: no suppression
+  EXPECT_GT(changed(v), 50);
+  v = o;
+  v.ctr_dist_thr = 1e9;  // keep far points
+  EXPECT_GT(changed(v), 50);
+  v = o;
+  v.padding = false;
+  EXPECT_GT(changed(v), 50);
+  // some points lie outside the grid on some axis (dropped by the scatter)
+  EXPECT_GT((pts.lt(0).logical_or(pts.ge(1))).any(-1).sum().item<int64_t>(), 500);
+}
+
+TEST(VoxelizeCuda, FusedKernelsEqualAtenPathBitForBit) {
+  if (!sw::ops::cuda_ops_available() || !torch::cuda::is_available())
+    GTEST_SKIP() << "no CUDA kernels in this build or no GPU on this machine (CPU CI); runs on the GPU machine";
+  struct Case {
+    int64_t q, r, c;
+    bool padding;
+    uint64_t seed;
+  };
+  // the paper config's shape (1,040 x 48 x 17) with and without the closing, a non-default point count, and
+  // 5 classes (no spread rule)
+  for (const Case& k : {Case{1040, 48, 17, true, 1}, Case{1040, 48, 17, false, 2}, Case{300, 100, 17, true, 3},
+                        Case{500, 48, 5, true, 4}}) {
+    SCOPED_TRACE("q=" + std::to_string(k.q) + " r=" + std::to_string(k.r) + " c=" + std::to_string(k.c) +
+                 " padding=" + std::to_string(k.padding));
+    VoxelizeOptions o;
+    o.score_thr.resize(static_cast<size_t>(k.c));
+    o.padding = k.padding;
+    auto [logits, pts] = random_prediction(k.q, k.r, k.c, k.seed);
+    const auto lg = logits.cuda(), pg = pts.cuda();
+    sw::ops::set_cuda_kernels_enabled(true);
+    const auto fused = sw::voxelize_occupancy(lg, pg, o).cpu();
+    sw::ops::set_cuda_kernels_enabled(false);
+    const auto aten_cuda = sw::voxelize_occupancy(lg, pg, o).cpu();
+    sw::ops::set_cuda_kernels_enabled(true);
+    const auto cpu = sw::voxelize_occupancy(logits, pts, o);
+    // the comparison is not vacuous: thousands of occupied voxels, most classes, and the closing acts
+    const int64_t occupied = (cpu != k.c).sum().item<int64_t>();
+    EXPECT_GT(occupied, 2000);
+    EXPECT_GE(std::get<0>(at::_unique(cpu.flatten())).numel(), std::min<int64_t>(k.c, 10));
+    EXPECT_EQ((fused != aten_cuda).sum().item<int64_t>(), 0) << "of " << occupied << " occupied voxels";
+    EXPECT_EQ((fused != cpu).sum().item<int64_t>(), 0) << "of " << occupied << " occupied voxels";
+    // bf16 logits (the autocast head) read as float32, as the ATen path converts them
+    const auto lb = lg.to(torch::kBFloat16);
+    EXPECT_TRUE(torch::equal(sw::voxelize_occupancy(lb, pg, o).cpu(), sw::voxelize_occupancy(lb.cpu(), pts, o)));
+  }
+  // an empty prediction and one whose every point is outside the grid: all free
+  VoxelizeOptions o;
+  const auto none = sw::voxelize_occupancy(torch::zeros({0, 48, 17}).cuda(), torch::zeros({0, 48, 3}).cuda(), o);
+  EXPECT_TRUE((none == 17).all().item<bool>());
+  const auto out = sw::voxelize_occupancy(torch::full({4, 8, 17}, 3.0).cuda(), torch::full({4, 8, 3}, 1.5).cuda(), o);
+  EXPECT_TRUE((out == 17).all().item<bool>());
 }
 
 }  // namespace

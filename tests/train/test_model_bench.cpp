@@ -1,4 +1,9 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "core/config.h"
 #include "train/model_bench.h"
@@ -29,6 +34,34 @@ TEST(ModelBench, CpuRunsEveryVariantSideBySide) {
   EXPECT_TRUE(r.rows[2].caching_cpu_allocator);
   EXPECT_NE(r.json().find("\"rows\": [{\"name\": \"c10-allocator/full\""), std::string::npos);
   EXPECT_NE(r.table().find("| caching-allocator/streaming |"), std::string::npos);
+}
+
+TEST(ModelBench, ProfileWritesTheOperatorTableOfEachVariant) {
+  const auto dir = std::filesystem::temp_directory_path() / ("sw_bench_profile_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ModelBenchOptions o;
+  o.device = "cpu";
+  o.steps = 1;
+  o.warmup = 0;
+  o.variants = {"caching-allocator/streaming"};
+  o.profile_dir = dir.string();
+  o.profile_iters = 2;
+  ModelBenchReport r = run_infer_bench(tiny_config(), o);
+  ASSERT_EQ(r.rows.size(), 1u);
+  EXPECT_GT(r.rows[0].profile_wall_ms, 0.0);
+  EXPECT_EQ(r.rows[0].profile_busy_ms, 0.0);  // no device on the CPU
+  std::ifstream f(dir / "caching-allocator_streaming.md");
+  ASSERT_TRUE(f.good());
+  const std::string md((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("2 profiled calls"), std::string::npos) << md;
+  EXPECT_NE(md.find("| CPU operator (inclusive) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| aten::"), std::string::npos) << md;  // LibTorch operators, 30 rows at most
+  int64_t rows = 0;
+  for (size_t at = md.find("\n| aten::"); at != std::string::npos; at = md.find("\n| aten::", at + 1)) ++rows;
+  EXPECT_GE(rows, 10) << md;
+  EXPECT_LE(rows, 30) << md;
+  EXPECT_NE(r.json().find("\"profile_wall_ms\": "), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ModelBench, RejectsUnknownVariantAndDevice) {
