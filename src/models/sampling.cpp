@@ -77,7 +77,8 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
     geometry->valid = torch::gather(valid, 2, chosen).squeeze(2);
   }
   // fused CUDA kernel when built with CUDA and the tensors live there; else the ATen reference (same contract)
-  // (under bf16 autocast the kernel still reads/accumulates in float32: inputs are cast, output is float32)
+  // (under bf16 autocast the kernel still reads/accumulates in float32: SparseWorld::to_kernel_layout hands it
+  // float32 levels, so the cast below is a no-op there; locations and weights are cast, the output is float32)
   torch::Tensor out;
   if (loc.is_cuda() && ops::cuda_ops_available()) {
     std::vector<torch::Tensor> f32;

@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "models/point_coder.h"
 #include "models/self_attention.h"
+#include "ops/cuda_ops.h"
 
 namespace sw {
 
@@ -103,8 +104,17 @@ std::vector<torch::Tensor> SparseWorldImpl::to_kernel_layout(const std::vector<t
     SW_CHECK(f.dim() == 4 && f.size(0) == batch * t * v && f.size(1) % g == 0, "SparseWorld: level of shape ",
              f.sizes(), " is not (B*T*V=", batch * t * v, ", D, H, W) with D divisible by ", g);
     const int64_t c = f.size(1) / g, h = f.size(2), w = f.size(3);
-    feats.push_back(
-        f.reshape({batch, t, v, g, c, h, w}).permute({0, 1, 3, 2, 5, 6, 4}).reshape({batch * t * g, v, h, w, c}));
+    const torch::Tensor src = f.reshape({batch, t, v, g, c, h, w}).permute({0, 1, 3, 2, 5, 6, 4});
+    if (f.is_cuda() && ops::cuda_ops_available() && f.scalar_type() != torch::kFloat) {
+      // The CUDA sampling kernel reads float32: convert the (bf16 autocast) levels here, in the copy this layout
+      // change makes anyway, instead of once per decoder layer and forecast step (each of which also kept its
+      // float32 copy for backward). Same values: bf16 -> float32 is exact.
+      torch::Tensor dst = torch::empty(src.sizes(), src.options().dtype(torch::kFloat));
+      dst.copy_(src);
+      feats.push_back(dst.view({batch * t * g, v, h, w, c}));
+    } else {
+      feats.push_back(src.reshape({batch * t * g, v, h, w, c}));
+    }
   }
   return feats;
 }
