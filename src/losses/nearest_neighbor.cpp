@@ -283,9 +283,13 @@ NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor
     const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
     return large ? nearest_neighbor_grid(query, ref, chunk) : nearest_neighbor_cpu(query, ref, chunk);
   }
-  if (query.is_cuda() && ops::cuda_ops_available() && query.size(0) > 0) {  // tiled shared-memory kernel, same contract
-    auto [index, dist2] = ops::nearest_neighbor_cuda(query.to(torch::kFloat32).contiguous(),
-                                                     ref.to(torch::kFloat32).contiguous());
+  if (query.is_cuda() && ops::cuda_ops_available() && query.size(0) > 0) {
+    // large sets: the exact grid search on the device; small ones: the tiled shared-memory kernel (same contract)
+    const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
+    auto [index, dist2] = large && ops::cuda_nn_grid_enabled() && ref.size(0) < (int64_t(1) << 31)
+                              ? ops::nearest_neighbor_grid_cuda(query, ref)
+                              : ops::nearest_neighbor_cuda(query.to(torch::kFloat32).contiguous(),
+                                                           ref.to(torch::kFloat32).contiguous());
     return {index, dist2};
   }
   return nearest_neighbor_blocked(query, ref, chunk);

@@ -25,7 +25,8 @@ struct NearestNeighbor {
 /// Nearest reference point of every query point.
 /// query: (N, 3), ref: (M, 3), any floating dtype (evaluated in float32), metres, same device; M >= 1 when
 /// N >= 1. CPU tensors go through nearest_neighbor_grid when N x M >= 2^22 and nearest_neighbor_cpu below that;
-/// CUDA tensors through the CUDA kernel; other devices through nearest_neighbor_blocked.
+/// CUDA tensors through the CUDA grid search (ops::nearest_neighbor_grid_cuda) when N x M >= 2^22 and the
+/// brute-force CUDA kernel below that; other devices through nearest_neighbor_blocked.
 /// `chunk` = query rows per parallel task (CPU) or per block (tensor path; capped by a memory budget).
 /// Not differentiable (results carry no gradient).
 NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);

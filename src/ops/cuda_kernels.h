@@ -39,6 +39,26 @@ void msmv_sampling_backward(const LevelPtrs& feats, const float* loc, const floa
 void nearest_neighbor(const float* query, int64_t n, const float* ref, int64_t m, int64_t* index, float* dist2,
                       cudaStream_t stream);
 
+/// The exact grid 1-NN (the CPU nearest_neighbor_grid's algorithm, same results as nearest_neighbor above):
+/// device-resident grid parameters, so that building and querying the grid needs no host synchronisation.
+struct NnGridParams {
+  double lo[3];
+  double cell;
+  int64_t dims[3];
+  int brute;  ///< non-finite reference coordinates: every query takes the brute-force rule
+};
+/// One thread: params from the reference set's per-axis min `lo` (3,) and max `hi` (3,) (device pointers).
+void nn_grid_params(const float* lo, const float* hi, int64_t m, int64_t max_cells, NnGridParams* params,
+                    cudaStream_t stream);
+/// cell_id (m,) int64 of each reference point under `params` (clamped into the grid).
+void nn_cell_ids(const float* ref, int64_t m, const NnGridParams* params, int64_t* cell_id, cudaStream_t stream);
+/// The search: reference points sorted by cell (sorted_ref (m, 3), their original rows sorted_id (m,) int32),
+/// cell_start (cells + 1,) = first sorted row of each cell (cumulative counts); ref (m, 3) in the original order
+/// for the brute-force rule of non-finite coordinates.
+void nn_grid_query(const float* query, int64_t n, const float* ref, int64_t m, const float* sorted_ref,
+                   const int* sorted_id, const int64_t* cell_start, const NnGridParams* params, int64_t* index,
+                   float* dist2, cudaStream_t stream);
+
 /// Grid and rule constants of the fused voxelisation, as the float32 values the ATen path computes with:
 /// decode p = n * range + pmin per axis; voxel index = floor((p - pmin) / voxel_size).
 struct VoxelGridParams {

@@ -15,7 +15,11 @@ namespace sw::ops {
 
 namespace {
 std::atomic<bool> g_kernels_enabled{true};
+std::atomic<bool> g_nn_grid_enabled{true};
 }  // namespace
+
+void set_cuda_nn_grid_enabled(bool enabled) { g_nn_grid_enabled = enabled; }
+bool cuda_nn_grid_enabled() { return g_nn_grid_enabled.load(); }
 
 void set_cuda_kernels_enabled(bool enabled) { g_kernels_enabled = enabled; }
 bool cuda_kernels_enabled() { return g_kernels_enabled.load(); }
@@ -105,6 +109,39 @@ std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tenso
                          dist.data_ptr<float>(), c10::cuda::getCurrentCUDAStream().stream());
   return {index, dist};
 }
+std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_grid_cuda(const torch::Tensor& query, const torch::Tensor& ref) {
+  SW_CHECK(query.is_cuda() && ref.device() == query.device(), "nearest_neighbor_grid_cuda: CUDA tensors on one device");
+  SW_CHECK(query.dim() == 2 && query.size(1) == 3 && ref.dim() == 2 && ref.size(1) == 3,
+           "nearest_neighbor_grid_cuda: expected (N, 3) and (M, 3), got ", query.sizes(), " and ", ref.sizes());
+  auto q = query.to(torch::kFloat).contiguous(), r = ref.to(torch::kFloat).contiguous();
+  const int64_t n = q.size(0), m = r.size(0);
+  SW_CHECK(n == 0 || m > 0, "nearest_neighbor_grid_cuda: empty reference set for ", n, " queries");
+  SW_CHECK(m < (int64_t{1} << 31), "nearest_neighbor_grid_cuda: at most 2^31 - 1 reference points, got ", m);
+  auto index = torch::zeros({n}, q.options().dtype(torch::kLong));
+  auto dist = torch::empty({n}, q.options());
+  if (n == 0) return {index, dist};
+  constexpr int64_t kMaxCells = int64_t{1} << 21;
+  const auto stream = c10::cuda::getCurrentCUDAStream().stream();
+  const torch::Tensor lo = r.amin(0), hi = r.amax(0);  // NaN propagates: the params kernel then picks brute force
+  torch::Tensor params = torch::empty({static_cast<int64_t>(sizeof(cuda::NnGridParams))}, q.options().dtype(torch::kUInt8));
+  auto* pp = reinterpret_cast<cuda::NnGridParams*>(params.data_ptr<uint8_t>());
+  cuda::nn_grid_params(lo.data_ptr<float>(), hi.data_ptr<float>(), m, kMaxCells, pp, stream);
+  torch::Tensor cell_id = torch::empty({m}, q.options().dtype(torch::kLong));
+  cuda::nn_cell_ids(r.data_ptr<float>(), m, pp, cell_id.data_ptr<int64_t>(), stream);
+  // counting sort by cell: start[c] = points in cells < c; the order within a cell does not matter (the search
+  // breaks ties by the original row explicitly)
+  torch::Tensor counts = torch::zeros({kMaxCells + 1}, cell_id.options());
+  counts.index_add_(0, cell_id + 1, torch::ones_like(cell_id));
+  const torch::Tensor start = counts.cumsum(0);
+  const torch::Tensor order = std::get<1>(cell_id.sort());
+  const torch::Tensor sorted = r.index_select(0, order).contiguous();
+  const torch::Tensor ids = order.to(torch::kInt);
+  cuda::nn_grid_query(q.data_ptr<float>(), n, r.data_ptr<float>(), m, sorted.data_ptr<float>(), ids.data_ptr<int>(),
+                      start.data_ptr<int64_t>(), pp, index.data_ptr<int64_t>(), dist.data_ptr<float>(), stream);
+  C10_CUDA_KERNEL_LAUNCH_CHECK();
+  return {index, dist};
+}
+
 torch::Tensor voxelize_cuda(const torch::Tensor& logits, const torch::Tensor& points_norm, const torch::Tensor& thr,
                             const VoxelizeParams& params) {
   SW_CHECK(logits.is_cuda() && points_norm.device() == logits.device() && thr.device() == logits.device(),
@@ -156,6 +193,9 @@ torch::Tensor msmv_sampling_cuda(const std::vector<torch::Tensor>&, const torch:
 }
 std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tensor&, const torch::Tensor&) {
   SW_THROW(Error, "nearest_neighbor_cuda: this build has no CUDA kernels");
+}
+std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_grid_cuda(const torch::Tensor&, const torch::Tensor&) {
+  SW_THROW(Error, "nearest_neighbor_grid_cuda: this build has no CUDA kernels");
 }
 #endif
 

@@ -24,6 +24,16 @@ torch::Tensor msmv_sampling_cuda(const std::vector<torch::Tensor>& feats, const 
 /// Exact 1-NN of every query row among ref rows (float32 CUDA (N, 3) / (M, 3)): {index int64 (N,), dist2 (N,)}.
 std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tensor& query, const torch::Tensor& ref);
 
+/// The same results from the exact grid search (ops/nearest_neighbor_kernel.cu: the CPU nearest_neighbor_grid's
+/// algorithm, built and queried on the device without a host sync); work per query follows the local density
+/// instead of M. Requires M < 2^31.
+std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_grid_cuda(const torch::Tensor& query, const torch::Tensor& ref);
+
+/// Process-wide switch (default on) for losses/nearest_neighbor.h's choice of the grid search over the
+/// brute-force kernel for large CUDA sets; off = brute force, e.g. for the benchmark's side-by-side row.
+void set_cuda_nn_grid_enabled(bool enabled);
+bool cuda_nn_grid_enabled();
+
 /// Constants of voxelize_cuda(), as eval/voxelize.h's VoxelizeOptions holds them (the ops library does not
 /// depend on eval).
 struct VoxelizeParams {

@@ -47,7 +47,147 @@ __global__ void nn_kernel(const float* __restrict__ query, int64_t n, const floa
   }
 }
 
+// ---- exact grid search (the CPU nearest_neighbor_grid's algorithm, losses/nearest_neighbor.cpp) ----------
+
+__device__ __forceinline__ float dist2_of(float qx, float qy, float qz, float rx, float ry, float rz) {
+  const float dx = __fsub_rn(qx, rx), dy = __fsub_rn(qy, ry), dz = __fsub_rn(qz, rz);
+  return __fadd_rn(__fadd_rn(__fmul_rn(dx, dx), __fmul_rn(dy, dy)), __fmul_rn(dz, dz));
+}
+
+__device__ __forceinline__ bool finite3(float x, float y, float z) { return isfinite(x) && isfinite(y) && isfinite(z); }
+
+// one thread: the grid of the reference set from its bounding box (as build_grid on the CPU: the cell edge is the
+// mean spacing over the non-degenerate extents, grown by 1.25 until the cells fit max_cells)
+__global__ void grid_params_kernel(const float* __restrict__ lo, const float* __restrict__ hi, int64_t m,
+                                   int64_t max_cells, NnGridParams* __restrict__ p) {
+  NnGridParams g;
+  g.brute = 0;
+  double ext[3], max_ext = 0;
+  for (int a = 0; a < 3; ++a) {
+    g.lo[a] = lo[a];
+    ext[a] = static_cast<double>(hi[a]) - static_cast<double>(lo[a]);
+    if (!isfinite(lo[a]) || !isfinite(hi[a])) g.brute = 1;  // NaN / inf coordinates: the brute-force rule
+    max_ext = fmax(max_ext, ext[a]);
+  }
+  g.cell = 1.0;
+  g.dims[0] = g.dims[1] = g.dims[2] = 1;
+  if (!g.brute) {
+    double vol = 1;
+    int k = 0;
+    for (int a = 0; a < 3; ++a)
+      if (ext[a] > 1e-3 * max_ext && ext[a] > 0) vol *= ext[a], ++k;
+    g.cell = k == 0 ? 1.0 : pow(vol / static_cast<double>(m), 1.0 / k);
+    for (;;) {
+      int64_t cells = 1;
+      for (int a = 0; a < 3; ++a) cells *= g.dims[a] = static_cast<int64_t>(floor(ext[a] / g.cell)) + 1;
+      if (cells <= max_cells) break;
+      g.cell *= 1.25;
+    }
+  }
+  *p = g;
+}
+
+__device__ __forceinline__ int64_t cell_of(const NnGridParams& g, float v, int a) {
+  return static_cast<int64_t>(floor((static_cast<double>(v) - g.lo[a]) / g.cell));
+}
+
+__global__ void cell_id_kernel(const float* __restrict__ ref, int64_t m, const NnGridParams* __restrict__ pp,
+                               int64_t* __restrict__ cell_id) {
+  const NnGridParams g = *pp;
+  for (int64_t j = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; j < m;
+       j += static_cast<int64_t>(gridDim.x) * blockDim.x) {
+    if (g.brute) {
+      cell_id[j] = 0;
+      continue;
+    }
+    int64_t c[3];
+    for (int a = 0; a < 3; ++a) c[a] = min(max(cell_of(g, ref[3 * j + a], a), int64_t{0}), g.dims[a] - 1);
+    cell_id[j] = (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0];
+  }
+}
+
+__global__ void grid_query_kernel(const float* __restrict__ query, int64_t n, const float* __restrict__ ref, int64_t m,
+                                  const float* __restrict__ sorted, const int* __restrict__ id,
+                                  const int64_t* __restrict__ start, const NnGridParams* __restrict__ pp,
+                                  int64_t* __restrict__ index, float* __restrict__ dist2) {
+  const NnGridParams g = *pp;
+  for (int64_t i = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; i < n;
+       i += static_cast<int64_t>(gridDim.x) * blockDim.x) {
+    const float qx = query[3 * i], qy = query[3 * i + 1], qz = query[3 * i + 2];
+    if (g.brute || !finite3(qx, qy, qz)) {
+      // the brute-force rule over all rows in order: strictly smaller replaces, NaN never does
+      float best = __int_as_float(0x7f800000);
+      int64_t bi = 0;
+      for (int64_t j = 0; j < m; ++j) {
+        const float d = dist2_of(qx, qy, qz, ref[3 * j], ref[3 * j + 1], ref[3 * j + 2]);
+        if (d < best) best = d, bi = j;
+      }
+      index[i] = bi;
+      dist2[i] = best;
+      continue;
+    }
+    const int64_t c[3] = {cell_of(g, qx, 0), cell_of(g, qy, 1), cell_of(g, qz, 2)};
+    int64_t r0 = 0, rmax = 0;  // rings below r0 hold no cell; ring rmax reaches every cell
+    for (int a = 0; a < 3; ++a) {
+      r0 = max(r0, c[a] < 0 ? -c[a] : (c[a] >= g.dims[a] ? c[a] - g.dims[a] + 1 : int64_t{0}));
+      rmax = max(rmax, max(c[a], g.dims[a] - 1 - c[a]));
+    }
+    float best = __int_as_float(0x7f800000);
+    int bi = 0x7fffffff;
+    auto scan = [&](int64_t x, int64_t y, int64_t z) {
+      const int64_t cell = (z * g.dims[1] + y) * g.dims[0] + x;
+      for (int64_t t = start[cell], e = start[cell + 1]; t < e; ++t) {
+        const float d = dist2_of(qx, qy, qz, sorted[3 * t], sorted[3 * t + 1], sorted[3 * t + 2]);
+        const int j = id[t];
+        if (d < best || (d == best && j < bi)) best = d, bi = j;
+      }
+    };
+    for (int64_t r = r0; r <= rmax; ++r) {
+      const int64_t z0 = max(int64_t{0}, c[2] - r), z1 = min(g.dims[2] - 1, c[2] + r);
+      const int64_t y0 = max(int64_t{0}, c[1] - r), y1 = min(g.dims[1] - 1, c[1] + r);
+      const int64_t x0 = max(int64_t{0}, c[0] - r), x1 = min(g.dims[0] - 1, c[0] + r);
+      for (int64_t z = z0; z <= z1; ++z)
+        for (int64_t y = y0; y <= y1; ++y) {
+          if (llabs(z - c[2]) == r || llabs(y - c[1]) == r) {
+            for (int64_t x = x0; x <= x1; ++x) scan(x, y, z);
+          } else {
+            if (c[0] - r >= 0 && c[0] - r < g.dims[0]) scan(c[0] - r, y, z);
+            if (r > 0 && c[0] + r >= 0 && c[0] + r < g.dims[0]) scan(c[0] + r, y, z);
+          }
+        }
+      const double bound = static_cast<double>(r) * g.cell;
+      if (static_cast<double>(best) < bound * bound * (1.0 - 1e-5)) break;
+    }
+    index[i] = bi;
+    dist2[i] = best;
+  }
+}
+
+unsigned grid_blocks(int64_t n) {
+  const int64_t b = (n + kThreads - 1) / kThreads;
+  return static_cast<unsigned>(b < 65535 * 8 ? b : 65535 * 8);
+}
+
 }  // namespace
+
+void nn_grid_params(const float* lo, const float* hi, int64_t m, int64_t max_cells, NnGridParams* params,
+                    cudaStream_t stream) {
+  grid_params_kernel<<<1, 1, 0, stream>>>(lo, hi, m, max_cells, params);
+}
+
+void nn_cell_ids(const float* ref, int64_t m, const NnGridParams* params, int64_t* cell_id, cudaStream_t stream) {
+  if (m == 0) return;
+  cell_id_kernel<<<grid_blocks(m), kThreads, 0, stream>>>(ref, m, params, cell_id);
+}
+
+void nn_grid_query(const float* query, int64_t n, const float* ref, int64_t m, const float* sorted_ref,
+                   const int* sorted_id, const int64_t* cell_start, const NnGridParams* params, int64_t* index,
+                   float* dist2, cudaStream_t stream) {
+  if (n == 0) return;
+  // small blocks: a query's work follows its local density, so warps diverge; more blocks balance the SMs
+  grid_query_kernel<<<grid_blocks(n), kThreads, 0, stream>>>(query, n, ref, m, sorted_ref, sorted_id, cell_start,
+                                                             params, index, dist2);
+}
 
 void nearest_neighbor(const float* query, int64_t n, const float* ref, int64_t m, int64_t* index, float* dist2,
                       cudaStream_t stream) {

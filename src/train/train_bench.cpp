@@ -28,10 +28,15 @@ struct TrainVariant {
   bool bf16 = false, kernels = false, channels_last = false, caching = true;
   /// CPU 1-NN matcher (nearest_neighbor_cpu: SIMD brute force, nearest_neighbor_grid); null = the trainer's choice
   NearestNeighbor (*cpu_nn)(const torch::Tensor&, const torch::Tensor&, int64_t) = nullptr;
+  bool brute_nn = false;  ///< CUDA: the brute-force 1-NN kernel instead of the grid search (side-by-side row)
 };
 
 std::vector<TrainVariant> train_variants(bool cuda) {
-  if (cuda) return {{"plain/fp32", false, false, false}, {"fast/fp32", false, true, true}, {"fast/bf16", true, true, true}};
+  if (cuda)
+    return {{"plain/fp32", false, false, false},
+            {"fast/fp32", false, true, true},
+            {"fast/bf16", true, true, true},
+            {"fast/bf16/brute-nn", true, true, true, true, nullptr, true}};
   return {{"c10-allocator/fp32", false, false, false, false, nearest_neighbor_cpu},
           {"caching-allocator/fp32", false, false, false, true, nearest_neighbor_cpu},
           {"caching-allocator/fp32/grid-nn", false, false, false, true, nearest_neighbor_grid}};
@@ -149,6 +154,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       m.backbone.channels_last = var.channels_last;
       set_cpu_caching_enabled(var.caching);
       ops::set_cuda_kernels_enabled(var.kernels);
+      ops::set_cuda_nn_grid_enabled(!var.brute_nn);
       reset_peak(dev);
       torch::manual_seed(static_cast<uint64_t>(cfg.seed));
       SparseWorld model(m, cfg.data.input_size[0], cfg.data.input_size[1]);
@@ -198,6 +204,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
     }
   }
   ops::set_cuda_kernels_enabled(true);
+  ops::set_cuda_nn_grid_enabled(true);
   set_cpu_caching_enabled(true);
   return rep;
 }
