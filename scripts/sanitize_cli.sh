@@ -28,10 +28,10 @@ step() {
     exit 1
   fi
 }
-step synth "$SW" synth --out "$D" --scenes 3 --samples-per-scene 10 --image-size 352x198 --seed 1
+step synth "$SW" synth --out "$D" --scenes 3 --samples-per-scene 16 --val-scenes 1 --image-size 352x198 --seed 1
 step data_check "$SW" data check --dataroot "$D" --version v1.0-synth
 step train "$SW" train "${CFG[@]}"
-step resume "$SW" train "${CFG[@]}" --set train.epochs=3 --resume auto
+step resume "$SW" train "${CFG[@]}" --set train.epochs=3 --resume auto --allow-config-change
 CKPT="$(ls -t "$W"/run/checkpoints/epoch_*.pt | head -1)"
 step tass_show "$SW" tass show --checkpoint "$CKPT" --rows 3
 if "$SW" plot --help > /dev/null 2>&1; then step plot "$SW" plot --log "$W/run/metrics.jsonl" --out "$W/curves.png"; fi
