@@ -5,5 +5,10 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 "$ROOT/scripts/install_deps.sh"
 "$ROOT/scripts/build.sh"
+# the C++ that only a CUDA build compiles, syntax-checked against the CUDA headers (where nvcc and LibTorch's
+# c10/cuda headers exist, as on CI; docs/gpu.md)
+if [ $# -eq 0 ] && command -v nvcc > /dev/null && [ -d /usr/include/c10/cuda ]; then
+  "$ROOT/scripts/check_cuda_glue.sh" "${SW_BUILD_DIR:-$ROOT/build}"
+fi
 cd "${SW_BUILD_DIR:-$ROOT/build}"
 ctest --output-on-failure -j "${SW_TEST_JOBS:-2}" "$@"
