@@ -2,6 +2,7 @@
 #include "losses/nearest_neighbor.h"
 
 #include "ops/cuda_ops.h"
+#include "ops/grid_search.h"
 
 #include <ATen/Parallel.h>
 
@@ -150,50 +151,32 @@ NearestNeighbor nearest_neighbor_blocked(const torch::Tensor& query, const torch
 
 namespace {
 
-// The reference points bucketed into a uniform grid of cubic cells (counting sort by cell), coordinates SoA.
+// The reference points bucketed into a uniform grid of cubic cells (counting sort by cell), coordinates SoA; the
+// grid's shape, cells and shell walk are ops/grid_search.h, shared with the CUDA search.
 struct PointGrid {
-  double lo[3] = {0, 0, 0};
-  double cell = 1;
-  int64_t dims[3] = {1, 1, 1};
+  ops::grid::GridShape shape;
   std::vector<int64_t> start;  // cell id -> first sorted point; size cells + 1
   std::vector<float> x, y, z;  // sorted by cell
   std::vector<int32_t> id;     // original row of each sorted point
-
-  int64_t cell_of(double v, int axis) const { return static_cast<int64_t>(std::floor((v - lo[axis]) / cell)); }
 };
 
 constexpr int64_t kMaxCells = int64_t(1) << 22;
 
 PointGrid build_grid(const float* r, int64_t m) {
   PointGrid g;
-  double hi[3];
-  for (int a = 0; a < 3; ++a) g.lo[a] = hi[a] = r[a];
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) lo[a] = hi[a] = r[a];
   for (int64_t j = 1; j < m; ++j)
     for (int a = 0; a < 3; ++a) {
-      g.lo[a] = std::min<double>(g.lo[a], r[3 * j + a]);
+      lo[a] = std::min<double>(lo[a], r[3 * j + a]);
       hi[a] = std::max<double>(hi[a], r[3 * j + a]);
     }
-  // cell edge: the mean spacing over the extents that are not degenerate (a flat set is bucketed in 2-D)
-  double ext[3], max_ext = 0;
-  for (int a = 0; a < 3; ++a) max_ext = std::max(max_ext, ext[a] = hi[a] - g.lo[a]);
-  double vol = 1;
-  int k = 0;
-  for (int a = 0; a < 3; ++a)
-    if (ext[a] > 1e-3 * max_ext && ext[a] > 0) vol *= ext[a], ++k;
-  g.cell = k == 0 ? 1.0 : std::pow(vol / static_cast<double>(m), 1.0 / k);
-  for (;;) {
-    int64_t cells = 1;
-    for (int a = 0; a < 3; ++a) cells *= g.dims[a] = static_cast<int64_t>(std::floor(ext[a] / g.cell)) + 1;
-    if (cells <= kMaxCells) break;
-    g.cell *= 1.25;
-  }
-  const int64_t cells = g.dims[0] * g.dims[1] * g.dims[2];
+  g.shape = ops::grid::shape_from_box(lo, hi, m, kMaxCells);
+  const int64_t cells = g.shape.dims[0] * g.shape.dims[1] * g.shape.dims[2];
   std::vector<int64_t> cell_id(static_cast<size_t>(m));
   g.start.assign(static_cast<size_t>(cells + 1), 0);
   for (int64_t j = 0; j < m; ++j) {
-    int64_t c[3];
-    for (int a = 0; a < 3; ++a) c[a] = std::clamp<int64_t>(g.cell_of(r[3 * j + a], a), 0, g.dims[a] - 1);
-    cell_id[static_cast<size_t>(j)] = (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0];
+    cell_id[static_cast<size_t>(j)] = ops::grid::ref_cell_id(g.shape, r[3 * j], r[3 * j + 1], r[3 * j + 2]);
     ++g.start[static_cast<size_t>(cell_id[static_cast<size_t>(j)] + 1)];
   }
   for (int64_t c = 0; c < cells; ++c) g.start[static_cast<size_t>(c + 1)] += g.start[static_cast<size_t>(c)];
@@ -208,21 +191,14 @@ PointGrid build_grid(const float* r, int64_t m) {
   return g;
 }
 
-// Shells of cells at growing Chebyshev distance r from the query's cell until no unvisited cell can hold a point
-// as near as the best one: a cell at distance >= r + 1 is at least r cell edges away, and a computed squared
-// distance is within a few ulp of the true one, so stopping when best < (r c)^2 (1 - 1e-5) never drops a nearer or
-// equally near point. Ties between equal distances go to the lower original index, as in the brute-force kernel.
+// The shells of ops::grid::scan_shells around the query's cell; ties between equal distances go to the lower
+// original index, as in the brute-force kernel.
 void grid_query(const PointGrid& g, float qx, float qy, float qz, int64_t* out_index, float* out_dist) {
-  const int64_t c[3] = {g.cell_of(qx, 0), g.cell_of(qy, 1), g.cell_of(qz, 2)};
-  int64_t r0 = 0, rmax = 0;  // rings below r0 hold no cell; ring rmax reaches every cell
-  for (int a = 0; a < 3; ++a) {
-    r0 = std::max(r0, c[a] < 0 ? -c[a] : (c[a] >= g.dims[a] ? c[a] - g.dims[a] + 1 : 0));
-    rmax = std::max(rmax, std::max(c[a], g.dims[a] - 1 - c[a]));
-  }
+  const int64_t c[3] = {ops::grid::cell_of(g.shape, qx, 0), ops::grid::cell_of(g.shape, qy, 1),
+                        ops::grid::cell_of(g.shape, qz, 2)};
   float best = std::numeric_limits<float>::infinity();
   int32_t bi = std::numeric_limits<int32_t>::max();
-  auto scan = [&](int64_t x, int64_t y, int64_t z) {
-    const int64_t cell = (z * g.dims[1] + y) * g.dims[0] + x;
+  auto scan = [&](int64_t cell) {
     for (int64_t t = g.start[static_cast<size_t>(cell)], e = g.start[static_cast<size_t>(cell + 1)]; t < e; ++t) {
       const float dx = qx - g.x[static_cast<size_t>(t)], dy = qy - g.y[static_cast<size_t>(t)];
       const float dz = qz - g.z[static_cast<size_t>(t)];
@@ -231,22 +207,7 @@ void grid_query(const PointGrid& g, float qx, float qy, float qz, int64_t* out_i
       if (d < best || (d == best && j < bi)) best = d, bi = j;
     }
   };
-  for (int64_t r = r0; r <= rmax; ++r) {
-    const int64_t z0 = std::max<int64_t>(0, c[2] - r), z1 = std::min(g.dims[2] - 1, c[2] + r);
-    const int64_t y0 = std::max<int64_t>(0, c[1] - r), y1 = std::min(g.dims[1] - 1, c[1] + r);
-    const int64_t x0 = std::max<int64_t>(0, c[0] - r), x1 = std::min(g.dims[0] - 1, c[0] + r);
-    for (int64_t z = z0; z <= z1; ++z)
-      for (int64_t y = y0; y <= y1; ++y) {
-        if (std::abs(z - c[2]) == r || std::abs(y - c[1]) == r) {
-          for (int64_t x = x0; x <= x1; ++x) scan(x, y, z);
-        } else {
-          if (c[0] - r >= 0 && c[0] - r < g.dims[0]) scan(c[0] - r, y, z);
-          if (r > 0 && c[0] + r >= 0 && c[0] + r < g.dims[0]) scan(c[0] + r, y, z);
-        }
-      }
-    const double bound = static_cast<double>(r) * g.cell;
-    if (static_cast<double>(best) < bound * bound * (1.0 - 1e-5)) break;
-  }
+  ops::grid::scan_shells(g.shape, c, best, scan);
   *out_index = bi;
   *out_dist = best;
 }

@@ -4,6 +4,8 @@
 #pragma once
 #include <cstdint>
 
+#include "ops/grid_search.h"
+
 typedef struct CUstream_st* cudaStream_t;
 
 namespace sw::ops::cuda {
@@ -42,10 +44,8 @@ void nearest_neighbor(const float* query, int64_t n, const float* ref, int64_t m
 /// The exact grid 1-NN (the CPU nearest_neighbor_grid's algorithm, same results as nearest_neighbor above):
 /// device-resident grid parameters, so that building and querying the grid needs no host synchronisation.
 struct NnGridParams {
-  double lo[3];
-  double cell;
-  int64_t dims[3];
-  int brute;  ///< non-finite reference coordinates: every query takes the brute-force rule
+  grid::GridShape shape;  ///< ops/grid_search.h, as the CPU search builds it
+  int brute;              ///< non-finite reference coordinates: every query takes the brute-force rule
 };
 /// One thread: params from the reference set's per-axis min `lo` (3,) and max `hi` (3,) (device pointers).
 void nn_grid_params(const float* lo, const float* hi, int64_t m, int64_t max_cells, NnGridParams* params,

@@ -56,54 +56,27 @@ __device__ __forceinline__ float dist2_of(float qx, float qy, float qz, float rx
 
 __device__ __forceinline__ bool finite3(float x, float y, float z) { return isfinite(x) && isfinite(y) && isfinite(z); }
 
-// one thread: the grid of the reference set from its bounding box (as build_grid on the CPU: the cell edge is the
-// mean spacing over the non-degenerate extents, grown by 1.25 until the cells fit max_cells)
+// one thread: the grid of the reference set from its bounding box (ops/grid_search.h, the CPU search's rule)
 __global__ void grid_params_kernel(const float* __restrict__ lo, const float* __restrict__ hi, int64_t m,
                                    int64_t max_cells, NnGridParams* __restrict__ p) {
   NnGridParams g;
   g.brute = 0;
-  double ext[3], max_ext = 0;
+  double l[3], h[3];
   for (int a = 0; a < 3; ++a) {
-    g.lo[a] = lo[a];
-    ext[a] = static_cast<double>(hi[a]) - static_cast<double>(lo[a]);
+    l[a] = lo[a];
+    h[a] = hi[a];
     if (!isfinite(lo[a]) || !isfinite(hi[a])) g.brute = 1;  // NaN / inf coordinates: the brute-force rule
-    max_ext = fmax(max_ext, ext[a]);
   }
-  g.cell = 1.0;
-  g.dims[0] = g.dims[1] = g.dims[2] = 1;
-  if (!g.brute) {
-    double vol = 1;
-    int k = 0;
-    for (int a = 0; a < 3; ++a)
-      if (ext[a] > 1e-3 * max_ext && ext[a] > 0) vol *= ext[a], ++k;
-    g.cell = k == 0 ? 1.0 : pow(vol / static_cast<double>(m), 1.0 / k);
-    for (;;) {
-      int64_t cells = 1;
-      for (int a = 0; a < 3; ++a) cells *= g.dims[a] = static_cast<int64_t>(floor(ext[a] / g.cell)) + 1;
-      if (cells <= max_cells) break;
-      g.cell *= 1.25;
-    }
-  }
+  if (!g.brute) g.shape = grid::shape_from_box(l, h, m, max_cells);
   *p = g;
-}
-
-__device__ __forceinline__ int64_t cell_of(const NnGridParams& g, float v, int a) {
-  return static_cast<int64_t>(floor((static_cast<double>(v) - g.lo[a]) / g.cell));
 }
 
 __global__ void cell_id_kernel(const float* __restrict__ ref, int64_t m, const NnGridParams* __restrict__ pp,
                                int64_t* __restrict__ cell_id) {
   const NnGridParams g = *pp;
   for (int64_t j = blockIdx.x * static_cast<int64_t>(blockDim.x) + threadIdx.x; j < m;
-       j += static_cast<int64_t>(gridDim.x) * blockDim.x) {
-    if (g.brute) {
-      cell_id[j] = 0;
-      continue;
-    }
-    int64_t c[3];
-    for (int a = 0; a < 3; ++a) c[a] = min(max(cell_of(g, ref[3 * j + a], a), int64_t{0}), g.dims[a] - 1);
-    cell_id[j] = (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0];
-  }
+       j += static_cast<int64_t>(gridDim.x) * blockDim.x)
+    cell_id[j] = g.brute ? 0 : grid::ref_cell_id(g.shape, ref[3 * j], ref[3 * j + 1], ref[3 * j + 2]);
 }
 
 __global__ void grid_query_kernel(const float* __restrict__ query, int64_t n, const float* __restrict__ ref, int64_t m,
@@ -126,38 +99,17 @@ __global__ void grid_query_kernel(const float* __restrict__ query, int64_t n, co
       dist2[i] = best;
       continue;
     }
-    const int64_t c[3] = {cell_of(g, qx, 0), cell_of(g, qy, 1), cell_of(g, qz, 2)};
-    int64_t r0 = 0, rmax = 0;  // rings below r0 hold no cell; ring rmax reaches every cell
-    for (int a = 0; a < 3; ++a) {
-      r0 = max(r0, c[a] < 0 ? -c[a] : (c[a] >= g.dims[a] ? c[a] - g.dims[a] + 1 : int64_t{0}));
-      rmax = max(rmax, max(c[a], g.dims[a] - 1 - c[a]));
-    }
+    const int64_t c[3] = {grid::cell_of(g.shape, qx, 0), grid::cell_of(g.shape, qy, 1), grid::cell_of(g.shape, qz, 2)};
     float best = __int_as_float(0x7f800000);
     int bi = 0x7fffffff;
-    auto scan = [&](int64_t x, int64_t y, int64_t z) {
-      const int64_t cell = (z * g.dims[1] + y) * g.dims[0] + x;
+    auto scan = [&](int64_t cell) {
       for (int64_t t = start[cell], e = start[cell + 1]; t < e; ++t) {
         const float d = dist2_of(qx, qy, qz, sorted[3 * t], sorted[3 * t + 1], sorted[3 * t + 2]);
         const int j = id[t];
         if (d < best || (d == best && j < bi)) best = d, bi = j;
       }
     };
-    for (int64_t r = r0; r <= rmax; ++r) {
-      const int64_t z0 = max(int64_t{0}, c[2] - r), z1 = min(g.dims[2] - 1, c[2] + r);
-      const int64_t y0 = max(int64_t{0}, c[1] - r), y1 = min(g.dims[1] - 1, c[1] + r);
-      const int64_t x0 = max(int64_t{0}, c[0] - r), x1 = min(g.dims[0] - 1, c[0] + r);
-      for (int64_t z = z0; z <= z1; ++z)
-        for (int64_t y = y0; y <= y1; ++y) {
-          if (llabs(z - c[2]) == r || llabs(y - c[1]) == r) {
-            for (int64_t x = x0; x <= x1; ++x) scan(x, y, z);
-          } else {
-            if (c[0] - r >= 0 && c[0] - r < g.dims[0]) scan(c[0] - r, y, z);
-            if (r > 0 && c[0] + r >= 0 && c[0] + r < g.dims[0]) scan(c[0] + r, y, z);
-          }
-        }
-      const double bound = static_cast<double>(r) * g.cell;
-      if (static_cast<double>(best) < bound * bound * (1.0 - 1e-5)) break;
-    }
+    grid::scan_shells(g.shape, c, best, scan);
     index[i] = bi;
     dist2[i] = best;
   }
