@@ -142,6 +142,8 @@ std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_grid_cuda(const torch::
   return {index, dist};
 }
 
+static_assert(cuda::kMaxVoxelClasses == kVoxelizeCudaMaxClasses, "one class limit for the kernel and its callers");
+
 torch::Tensor voxelize_cuda(const torch::Tensor& logits, const torch::Tensor& points_norm, const torch::Tensor& thr,
                             const VoxelizeParams& params) {
   SW_CHECK(logits.is_cuda() && points_norm.device() == logits.device() && thr.device() == logits.device(),

@@ -45,9 +45,12 @@ struct VoxelizeParams {
   bool padding = true;
 };
 
+/// Most classes voxelize_cuda() handles (its per-point scores live in registers).
+constexpr int64_t kVoxelizeCudaMaxClasses = 32;
+
 /// The whole get_occ routine of eval/voxelize.h (voxelize_with_thresholds) as three fused kernels:
 /// logits (Q, R, C) and normalised points (Q, R, 3) on one CUDA device (any float dtype, read as float32),
-/// thr (C,) float32 on that device, C <= 32. Returns the (X, Y, Z) uint8 labels, C = free. No host sync and
+/// thr (C,) float32 on that device, C <= kVoxelizeCudaMaxClasses. Returns the (X, Y, Z) uint8 labels, C = free. No host sync and
 /// no host-to-device copy, so it can be captured in a CUDA graph.
 torch::Tensor voxelize_cuda(const torch::Tensor& logits, const torch::Tensor& points_norm, const torch::Tensor& thr,
                             const VoxelizeParams& params);
