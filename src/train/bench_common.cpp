@@ -203,16 +203,8 @@ void profile_variant(const std::function<void()>& step, const ModelBenchOptions&
   for (char& ch : stem)
     if (ch == ' ' || ch == '/' || ch == '+') ch = '_';
   const std::filesystem::path dir(o.profile_dir);
-  ProfileSummary s;
-  try {
-    s = profile_calls(step, o.profile_iters, d.is_cuda(), (dir / (stem + ".trace.json")).string());
-  } catch (const std::exception& e) {
-    // e.g. a trace that cannot be saved by a LibTorch without Kineto (Debian's 1.13): the tables are still wanted
-    std::string why = e.what();
-    why = why.substr(0, why.find('\n'));
-    spdlog::warn("bench {}: profile with trace failed ({}); profiling again without the trace", r.name, why);
-    s = profile_calls(step, o.profile_iters, d.is_cuda());
-  }
+  const ProfileSummary s = profile_calls(step, o.profile_iters, d.is_cuda(), (dir / (stem + ".trace.json")).string());
+  if (!s.trace_error.empty()) spdlog::warn("bench {}: no Chrome trace written ({})", r.name, s.trace_error);
   r.profile_busy_ms = s.device_busy_ms_per_iter;
   r.profile_wall_ms = s.wall_ms_per_iter;
   const std::filesystem::path md = dir / (stem + ".md");

@@ -33,8 +33,10 @@ std::string ProfileSummary::table(int top) const {
       std::string name = r.name.size() > 110 ? r.name.substr(0, 107) + "..." : r.name;
       std::replace(name.begin(), name.end(), '|', '/');
       os << "| " << name << " | " << static_cast<double>(r.calls) / static_cast<double>(iterations) << " | "
-         << r.total_us / 1000.0 / static_cast<double>(iterations) << " | "
-         << (dev ? 100.0 * r.total_us / group_us : 0.0) << (dev ? " %" : " -") << " |\n";
+         << r.total_us / 1000.0 / static_cast<double>(iterations) << " | ";
+      if (dev) os << 100.0 * r.total_us / group_us << " %";
+      else os << "-";  // inclusive times of nested operators do not add up to a whole
+      os << " |\n";
     }
     os << "\n";
   }
@@ -91,7 +93,14 @@ ProfileSummary profile_calls(const std::function<void()>& call, int64_t iteratio
   std::sort(s.rows.begin(), s.rows.end(), [](const ProfileRow& a, const ProfileRow& b) {
     return a.device != b.device ? a.device : a.total_us > b.total_us;
   });
-  if (!trace_path.empty()) result->save(trace_path);
+  if (!trace_path.empty()) {
+    try {
+      result->save(trace_path);
+    } catch (const std::exception& e) {  // e.g. Debian's 1.13: "Saving a trace requires ... Kineto support"
+      s.trace_error = e.what();
+      s.trace_error = s.trace_error.substr(0, s.trace_error.find('\n'));
+    }
+  }
   return s;
 }
 #else

@@ -23,6 +23,9 @@ struct ProfileSummary {
   double device_busy_ms_per_iter = 0;  ///< sum of the device events' durations per call (one stream: GPU busy time)
   int64_t device_events = 0, cpu_events = 0;
   std::vector<ProfileRow> rows;    ///< device rows first, each group by total time, largest first
+  /// Why the requested Chrome trace was not written (first line of LibTorch's error, e.g. no Kineto); empty when
+  /// it was written or none was asked for.
+  std::string trace_error;
   /// Markdown: busy vs wall time, then the `top` largest device rows and the `top` largest CPU operators.
   std::string table(int top = 25) const;
 };
@@ -32,7 +35,8 @@ bool op_profiler_compiled();
 
 /// Calls `call` `iterations` times under the profiler (CPU operators, plus CUDA activity when `cuda`);
 /// `call` must synchronise the device itself. When `trace_path` is not empty the Chrome trace is written there
-/// too (chrome://tracing, Perfetto). Throws Error when the profiler is not compiled in.
+/// too (chrome://tracing, Perfetto); a trace this LibTorch cannot save is reported in trace_error, the tables are
+/// still returned. Throws Error when the profiler is not compiled in.
 ProfileSummary profile_calls(const std::function<void()>& call, int64_t iterations, bool cuda,
                              const std::string& trace_path = "");
 

@@ -40,6 +40,14 @@ TEST(OpProfile, CountsTheOperatorsOfAKnownWorkload) {
   EXPECT_NE(t.find("3 profiled calls"), std::string::npos) << t;
   EXPECT_NE(t.find("| CPU operator (inclusive) |"), std::string::npos) << t;
   EXPECT_EQ(t.find("| device kernel"), std::string::npos) << t;  // no device rows, no device table
+  // a requested trace is either written or its failure reported (Debian's 1.13 has no Kineto to save one)
+  const auto trace = std::filesystem::temp_directory_path() / "sw_op_profile_trace.json";
+  std::filesystem::remove(trace);
+  const sw::ProfileSummary st = sw::profile_calls([&] { (void)torch::mm(a, b).sum().item<float>(); }, 1, false,
+                                                  trace.string());
+  EXPECT_NE(std::filesystem::exists(trace), !st.trace_error.empty()) << st.trace_error;
+  EXPECT_EQ(st.trace_error.find('\n'), std::string::npos);
+  std::filesystem::remove(trace);
   // the profiler is off again afterwards, and a throwing call leaves it off too
   EXPECT_THROW(sw::profile_calls([] { SW_THROW(sw::Error, "boom"); }, 1, false), sw::Error);
   EXPECT_NO_THROW(sw::profile_calls([] {}, 1, false));
