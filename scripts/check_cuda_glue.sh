@@ -3,13 +3,22 @@
 # of the translation units below), against this machine's CUDA toolkit headers and LibTorch's c10/ATen CUDA
 # headers, with the flags of an existing build's compile_commands.json. Catches compile errors before a scarce
 # GPU-machine call; it does not replace the real CUDA build (LibTorch 1.13 headers here, 2.x there).
-# Usage: scripts/check_cuda_glue.sh [BUILD_DIR (default ${SW_BUILD_DIR:-build})]
+# Usage: scripts/check_cuda_glue.sh [BUILD_DIR (default ${SW_BUILD_DIR:-build})]; CUDA_INC overrides the header folder
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 B="$(cd "${1:-${SW_BUILD_DIR:-$ROOT/build}}" && pwd)"
-CUDA_INC="${CUDA_INC:-$(dirname "$(command -v nvcc 2>/dev/null || echo /usr/local/cuda/bin/nvcc)")/../include}"
-[ -f "$B/compile_commands.json" ] || { echo "check_cuda_glue: no $B/compile_commands.json (build first)" >&2; exit 2; }
-[ -f "$CUDA_INC/cuda_runtime.h" ] || { echo "check_cuda_glue: no CUDA headers at $CUDA_INC (set CUDA_INC)" >&2; exit 2; }
+# the toolkit's include folder: next to the real nvcc (PATH may hold a symlink or wrapper, e.g. /usr/local/bin/nvcc),
+# else the usual install prefixes
+if [ -z "${CUDA_INC:-}" ]; then
+  for c in "$(dirname "$(readlink -f "$(command -v nvcc 2>/dev/null || echo /nonexistent)")")/../include" \
+           "${CUDA_HOME:-/nonexistent}/include" /usr/local/cuda/include /usr/local/cuda-*/include /usr/include; do
+    if [ -f "$c/cuda_runtime.h" ]; then CUDA_INC="$(cd "$c" && pwd)"; break; fi
+  done
+fi
+CUDA_INC="${CUDA_INC:-/usr/local/cuda/include}"
+# exit 3: this machine cannot run the check (scripts/test.sh then reports a skip); exit 1: a compile error
+[ -f "$B/compile_commands.json" ] || { echo "check_cuda_glue: no $B/compile_commands.json (build first)" >&2; exit 3; }
+[ -f "$CUDA_INC/cuda_runtime.h" ] || { echo "check_cuda_glue: no CUDA headers at $CUDA_INC (set CUDA_INC)" >&2; exit 3; }
 # Debian's LibTorch ships c10/cuda without the generated cuda_cmake_macros.h: an empty stand-in
 FAKE="$(mktemp -d)"
 trap 'rm -rf "$FAKE"' EXIT
