@@ -10,6 +10,7 @@ PKGS=(
   libgtest-dev googletest zlib1g-dev libjpeg62-turbo-dev
   libgloo-dev             # headers of the Gloo backend inside LibTorch (c10d ProcessGroupGloo)
   python3-torch python3-numpy   # interoperability tests (TorchScript from Python, checkpoint converter)
+  python3-pil             # the Pillow-equality tests of the BICUBIC resize (tests/data/test_image.cpp)
 )
 
 missing=()
