@@ -5,6 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define SW_RESIZE_X86 1
+#else
+#define SW_RESIZE_X86 0
+#endif
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -328,6 +334,115 @@ ResizePlan plan_resize(int W, int H, const ImageAug& aug) {
   return p;
 }
 
+// The horizontal Pillow pass of one source row (3 channels) for output columns [x0, x1) of the plan, written to
+// `orow` from column p.ox0 on: the scalar transcription of ImagingResampleHorizontal_8bpc.
+void horizontal_row(const uint8_t* row, uint8_t* orow, const ResizePlan& p, int x0, int x1) {
+  for (int xx = x0; xx < x1; ++xx) {
+    const int xmin = p.bh[xx * 2], xcnt = p.bh[xx * 2 + 1];
+    const int32_t* k = &p.kh[static_cast<size_t>(xx) * p.ksh];
+    const uint8_t* px = row + xmin * 3;
+    int32_t s0 = 1 << (kPrecisionBits - 1), s1 = s0, s2 = s0;
+    for (int x = 0; x < xcnt; ++x) {
+      s0 += static_cast<int32_t>(px[x * 3 + 0]) * k[x];
+      s1 += static_cast<int32_t>(px[x * 3 + 1]) * k[x];
+      s2 += static_cast<int32_t>(px[x * 3 + 2]) * k[x];
+    }
+    uint8_t* o = orow + (xx - p.ox0) * 3;
+    o[0] = clip8(s0);
+    o[1] = clip8(s1);
+    o[2] = clip8(s2);
+  }
+}
+
+#if SW_RESIZE_X86
+bool cpu_has_avx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+
+// Pairs of taps per kept output column: column xx - ox0 owns pairs_of(p) blocks of 8 int32
+// [k_2j k_2j k_2j 0 k_2j+1 k_2j+1 k_2j+1 0], taps at or beyond the column's count zero.
+int pairs_of(const ResizePlan& p) { return (p.ksh + 1) / 2; }
+std::vector<int32_t> pair_coefficients(const ResizePlan& p) {
+  const int np = pairs_of(p);
+  std::vector<int32_t> kp(static_cast<size_t>(p.ox1 - p.ox0) * np * 8, 0);
+  for (int xx = p.ox0; xx < p.ox1; ++xx) {
+    const int xcnt = p.bh[xx * 2 + 1];
+    const int32_t* k = &p.kh[static_cast<size_t>(xx) * p.ksh];
+    int32_t* d = &kp[static_cast<size_t>(xx - p.ox0) * np * 8];
+    for (int x = 0; x < xcnt; ++x)
+      for (int c = 0; c < 3; ++c) d[(x / 2) * 8 + (x % 2) * 4 + c] = k[x];
+  }
+  return kp;
+}
+
+// Channels of a two-tap accumulator (lanes 0-2 even taps + rounding, lanes 4-6 odd taps + rounding again) ->
+// clip8 of each, stored as 4 bytes at `o` (the 4th byte is the next column's first, written after this one).
+__attribute__((target("avx2"))) inline void store_pixel_avx2(__m256i acc, uint8_t* o) {
+  const __m128i round4 = _mm_set1_epi32(1 << (kPrecisionBits - 1));
+  __m128i sum = _mm_sub_epi32(_mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1)), round4);
+  sum = _mm_srai_epi32(sum, kPrecisionBits);
+  const __m128i b = _mm_packus_epi16(_mm_packs_epi32(sum, sum), _mm_setzero_si128());
+  const int32_t v = _mm_cvtsi128_si32(b);
+  std::memcpy(o, &v, 4);
+}
+
+// The same pass, two taps per step: the 6 bytes of taps 2j, 2j+1 spread to lanes [B G R 0 B G R 0] as int32,
+// multiplied by the pair's coefficients and summed, for two source rows at once (one coefficient load for both).
+// Integer sums in another order are the same integers (the partial sums stay far inside int32: |sum| <= 2^21 +
+// 255 * sum|k| < 2^31), and >> 22 with signed saturation to int16 then to uint8 is clip8, so the result equals
+// horizontal_row's byte for byte. `row1`/`orow1` may be null (one row). A column whose 8-byte loads would read past
+// `buf_end`, and the last column (its 4-byte store would pass the row's end), run the scalar code.
+__attribute__((target("avx2"))) void horizontal_rows_avx2(const uint8_t* row0, const uint8_t* row1,
+                                                          const uint8_t* buf_end, uint8_t* orow0, uint8_t* orow1,
+                                                          const ResizePlan& p, const int32_t* kp) {
+  const int np = pairs_of(p);
+  const __m128i spread = _mm_setr_epi8(0, 1, 2, -1, 3, 4, 5, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  const __m256i round = _mm256_set1_epi32(1 << (kPrecisionBits - 1));
+  const uint8_t* last = row1 ? row1 : row0;
+  for (int xx = p.ox0; xx < p.ox1; ++xx) {
+    const int xmin = p.bh[xx * 2];
+    if (xx == p.ox1 - 1 || last + xmin * 3 + 6 * (np - 1) + 8 > buf_end) {
+      horizontal_row(row0, orow0, p, xx, xx + 1);
+      if (row1) horizontal_row(row1, orow1, p, xx, xx + 1);
+      continue;
+    }
+    const int32_t* k = kp + static_cast<size_t>(xx - p.ox0) * np * 8;
+    const uint8_t* px0 = row0 + xmin * 3;
+    __m256i acc0 = round;
+    if (row1) {
+      const uint8_t* px1 = row1 + xmin * 3;
+      __m256i acc1 = round;
+      for (int j = 0; j < np; ++j) {
+        const __m256i kk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(k + 8 * j));
+        const __m128i b0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px0 + 6 * j));
+        const __m128i b1 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px1 + 6 * j));
+        acc0 = _mm256_add_epi32(acc0, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b0, spread)), kk));
+        acc1 = _mm256_add_epi32(acc1, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b1, spread)), kk));
+      }
+      store_pixel_avx2(acc1, orow1 + (xx - p.ox0) * 3);
+    } else {
+      for (int j = 0; j < np; ++j) {
+        const __m256i kk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(k + 8 * j));
+        const __m128i b0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px0 + 6 * j));
+        acc0 = _mm256_add_epi32(acc0, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b0, spread)), kk));
+      }
+    }
+    store_pixel_avx2(acc0, orow0 + (xx - p.ox0) * 3);
+  }
+}
+#endif
+
+// The vertical pass's inner loops, auto-vectorised; the AVX2 clone has the 32-bit multiply the SSE2 baseline lacks.
+// Integer arithmetic: every clone computes the same bytes.
+__attribute__((target_clones("avx2", "default"))) void vertical_accumulate(int32_t* a, const uint8_t* srow, int32_t ky,
+                                                                           int n) {
+  for (int i = 0; i < n; ++i) a[i] += static_cast<int32_t>(srow[i]) * ky;
+}
+__attribute__((target_clones("avx2", "default"))) void vertical_store(uint8_t* orow, const int32_t* a, int n) {
+  for (int i = 0; i < n; ++i) orow[i] = clip8(a[i]);
+}
+
 // Source rows [p.sr0, p.sr1) in `rows` (row r of the image at rows.data row r - row_offset, full width) ->
 // the augmented out_w x out_h image (zero outside the resized image, flipped if asked).
 ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& p, const ImageAug& aug) {
@@ -349,25 +464,23 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
   if (p.need_h) {
     const int nrow = p.sr1 - p.sr0;
     tmp.resize(static_cast<size_t>(nrow) * ncol * 3);
-    for (int r = 0; r < nrow; ++r) {
-      const uint8_t* row = rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3;
-      uint8_t* orow = tmp.data() + static_cast<size_t>(r) * ncol * 3;
-      for (int xx = p.ox0; xx < p.ox1; ++xx) {
-        const int xmin = p.bh[xx * 2], xcnt = p.bh[xx * 2 + 1];
-        const int32_t* k = &p.kh[static_cast<size_t>(xx) * p.ksh];
-        const uint8_t* px = row + xmin * 3;
-        int32_t s0 = 1 << (kPrecisionBits - 1), s1 = s0, s2 = s0;
-        for (int x = 0; x < xcnt; ++x) {
-          s0 += static_cast<int32_t>(px[x * 3 + 0]) * k[x];
-          s1 += static_cast<int32_t>(px[x * 3 + 1]) * k[x];
-          s2 += static_cast<int32_t>(px[x * 3 + 2]) * k[x];
-        }
-        uint8_t* o = orow + (xx - p.ox0) * 3;
-        o[0] = clip8(s0);
-        o[1] = clip8(s1);
-        o[2] = clip8(s2);
-      }
+    const uint8_t* buf_end = rows.data.data() + rows.data.size();
+#if SW_RESIZE_X86
+    if (cpu_has_avx2()) {
+      const std::vector<int32_t> kp = pair_coefficients(p);
+      auto src_row = [&](int r) { return rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3; };
+      auto out_row = [&](int r) { return tmp.data() + static_cast<size_t>(r) * ncol * 3; };
+      int r = 0;
+      for (; r + 1 < nrow; r += 2) horizontal_rows_avx2(src_row(r), src_row(r + 1), buf_end, out_row(r), out_row(r + 1), p, kp.data());
+      if (r < nrow) horizontal_rows_avx2(src_row(r), nullptr, buf_end, out_row(r), nullptr, p, kp.data());
+    } else
+#endif
+    {
+      for (int r = 0; r < nrow; ++r)
+        horizontal_row(rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3,
+                       tmp.data() + static_cast<size_t>(r) * ncol * 3, p, p.ox0, p.ox1);
     }
+    (void)buf_end;
     src = tmp.data();
     src_stride = static_cast<size_t>(ncol) * 3;
     src_row0 = p.sr0;
@@ -389,12 +502,9 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
     const int32_t* k = &p.kv[static_cast<size_t>(yy) * p.ksv];
     std::fill(acc.begin(), acc.end(), 1 << (kPrecisionBits - 1));
     int32_t* a = acc.data();
-    for (int y = 0; y < ycnt; ++y) {
-      const uint8_t* srow = src + static_cast<size_t>(ymin + y - src_row0) * src_stride;
-      const int32_t ky = k[y];
-      for (int i = 0; i < n; ++i) a[i] += static_cast<int32_t>(srow[i]) * ky;
-    }
-    for (int i = 0; i < n; ++i) orow[i] = clip8(a[i]);
+    for (int y = 0; y < ycnt; ++y)
+      vertical_accumulate(a, src + static_cast<size_t>(ymin + y - src_row0) * src_stride, k[y], n);
+    vertical_store(orow, a, n);
   }
   if (aug.flip) flip_horizontal(out);
   return out;
@@ -496,6 +606,35 @@ ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo,
   a.out_w = in_w;
   a.out_h = in_h;
   return a;
+}
+
+ResizeRangeCheck check_resize_range(int src_h, int src_w, int in_h, int in_w, double lo, double hi,
+                                    const std::string& key) {
+  SW_CHECK(src_h > 0 && src_w > 0 && in_h > 0 && in_w > 0, "check_resize_range: bad sizes ", src_h, "x", src_w, " -> ",
+           in_h, "x", in_w);
+  ResizeRangeCheck c;
+  c.test_scale = test_augmentation(src_h, src_w, in_h, in_w).resize;
+  c.test_scale_in_range = lo <= c.test_scale && c.test_scale <= hi;
+  // the resized image at r = lo, placed in the input box as train_augmentation crops it
+  const double w_lo = static_cast<int>(src_w * lo), h_lo = static_cast<int>(src_h * lo);
+  c.max_zero_fill = 1.0 - std::min(1.0, w_lo / in_w) * std::min(1.0, h_lo / in_h);
+  c.suggested_lo = c.test_scale * 0.38 / 0.44;
+  c.suggested_hi = c.test_scale * 0.55 / 0.44;
+  if (!c.test_scale_in_range) {
+    auto f = [](double v, int digits) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.*f", digits, v);
+      return std::string(b);
+    };
+    c.warning = key + " [" + f(lo, 3) + ", " + f(hi, 3) + "] does not contain the test-time scale " + f(c.test_scale, 3) +
+                " of " + std::to_string(src_w) + "x" + std::to_string(src_h) + " -> " + std::to_string(in_w) + "x" +
+                std::to_string(in_h) + " images: the network is trained at scales it is never evaluated at" +
+                (c.max_zero_fill > 0 ? ", and up to " + f(100 * c.max_zero_fill, 0) + " % of a training input is zero fill"
+                                     : std::string()) +
+                "; the reference's relative range is [" + f(c.suggested_lo, 3) + ", " + f(c.suggested_hi, 3) +
+                "] (docs/data.md, \"Images\")";
+  }
+  return c;
 }
 
 ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug) {

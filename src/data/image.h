@@ -58,6 +58,23 @@ ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w);
 ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
                             std::mt19937_64& rng);
 
+/// How the training resize range relates to the test transform for one source/input size (spec §3.2): the test
+/// scale r_test = max(in_h / H, in_w / W) should lie inside [lo, hi], or the network is evaluated at a scale it
+/// never saw in training; a training scale below r_test leaves part of the input box outside the resized image
+/// (zero fill). The reference's range [0.38, 0.55] is for 1600 x 900 -> 704 x 256 (r_test = 0.44): a source of
+/// another size needs the same relative range, r_test * [0.38, 0.55] / 0.44.
+struct ResizeRangeCheck {
+  double test_scale = 0;       ///< r_test
+  bool test_scale_in_range = false;
+  double max_zero_fill = 0;    ///< share of the input box that is zero fill at r = lo (0 when the image covers it)
+  double suggested_lo = 0, suggested_hi = 0;  ///< r_test * 0.38 / 0.44, r_test * 0.55 / 0.44
+  /// A one-line explanation naming `key` (the config key of the range) when the test scale is outside the range;
+  /// empty otherwise.
+  std::string warning;
+};
+ResizeRangeCheck check_resize_range(int src_h, int src_w, int in_h, int in_w, double lo, double hi,
+                                    const std::string& key = "data.augment.resize_lim");
+
 /// resize -> crop -> flip of one decoded image (the image is first resized to (resize_w, resize_h) whatever
 /// its real size, as PIL does with the nominal dims).
 ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug);

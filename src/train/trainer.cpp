@@ -13,6 +13,7 @@
 #include "core/log.h"
 #include "core/torch_compat.h"
 #include "data/dataset.h"
+#include "data/image.h"
 #include "data/loader.h"
 #include "data/nuscenes_tables.h"
 #include "losses/loss_options.h"
@@ -125,6 +126,12 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   SW_CHECK(dataset->size() > 0, "training split '", cfg.data.train_split, "' of ", cfg.data.dataroot, "/",
            cfg.data.version, " has no samples (scenes need at least 13 key frames)");
   spdlog::info("train: {} samples in split '{}'", dataset->size(), cfg.data.train_split);
+  if (main_rank) {
+    const auto rc = check_resize_range(static_cast<int>(cfg.data.source_size[0]), static_cast<int>(cfg.data.source_size[1]),
+                                       static_cast<int>(cfg.data.input_size[0]), static_cast<int>(cfg.data.input_size[1]),
+                                       cfg.data.augment.resize_lim[0], cfg.data.augment.resize_lim[1]);
+    if (!rc.warning.empty()) spdlog::warn("train: {}", rc.warning);
+  }
   // Epoch order: a permutation seeded by (seed, epoch); rank r takes elements r, r + W, ... (padded by
   // wrapping), in consecutive batches, so W ranks with batch b see at step s exactly the samples one process
   // with batch W * b sees at step s. Worker threads prefetch in order; the content is independent of timing.

@@ -174,6 +174,37 @@ TEST(Image, TrainAugmentationDraws) {
   EXPECT_FALSE(train_augmentation(900, 1600, 256, 704, 0.38, 0.55, false, c).flip);
 }
 
+TEST(Image, ResizeRangeCheckFlagsATrainingRangeThatMissesTheTestScale) {
+  // the reference: 1600 x 900 -> 704 x 256, r_test = max(256 / 900, 704 / 1600) = 0.44 inside [0.38, 0.55];
+  // at r = 0.38 the image is 608 x 342: 608 / 704 of the box's width is covered -> 96 / 704 = 13.6 % zero fill
+  ResizeRangeCheck ref = check_resize_range(900, 1600, 256, 704, 0.38, 0.55);
+  EXPECT_DOUBLE_EQ(ref.test_scale, 0.44);
+  EXPECT_TRUE(ref.test_scale_in_range);
+  EXPECT_NEAR(ref.max_zero_fill, 96.0 / 704.0, 1e-12);
+  EXPECT_TRUE(ref.warning.empty()) << ref.warning;
+  EXPECT_NEAR(ref.suggested_lo, 0.38, 1e-12);
+  EXPECT_NEAR(ref.suggested_hi, 0.55, 1e-12);
+  // the same absolute range on 352 x 198 -> 256 x 96: r_test = 256 / 352 = 0.7273 is outside; at r = 0.38 the image
+  // is int(133.76) x int(75.24) = 133 x 75: covered (133 / 256) * (75 / 96) = 0.4059 of the box
+  ResizeRangeCheck tiny = check_resize_range(198, 352, 96, 256, 0.38, 0.55, "data.augment.resize_lim");
+  EXPECT_NEAR(tiny.test_scale, 256.0 / 352.0, 1e-12);
+  EXPECT_FALSE(tiny.test_scale_in_range);
+  EXPECT_NEAR(tiny.max_zero_fill, 1.0 - (133.0 / 256.0) * (75.0 / 96.0), 1e-12);
+  EXPECT_NEAR(tiny.suggested_lo, 256.0 / 352.0 * 0.38 / 0.44, 1e-12);
+  EXPECT_NEAR(tiny.suggested_hi, 256.0 / 352.0 * 0.55 / 0.44, 1e-12);
+  EXPECT_NE(tiny.warning.find("data.augment.resize_lim [0.380, 0.550]"), std::string::npos) << tiny.warning;
+  EXPECT_NE(tiny.warning.find("0.727"), std::string::npos) << tiny.warning;
+  EXPECT_NE(tiny.warning.find("59 % of a training input is zero fill"), std::string::npos) << tiny.warning;
+  EXPECT_NE(tiny.warning.find("[0.628, 0.909]"), std::string::npos) << tiny.warning;
+  // the suggested range passes; a range above the test scale is flagged without zero fill
+  EXPECT_TRUE(check_resize_range(198, 352, 96, 256, tiny.suggested_lo, tiny.suggested_hi).warning.empty());
+  ResizeRangeCheck high = check_resize_range(198, 352, 96, 256, 0.8, 1.0);
+  EXPECT_FALSE(high.test_scale_in_range);
+  EXPECT_EQ(high.max_zero_fill, 0.0);
+  EXPECT_EQ(high.warning.find("zero fill"), std::string::npos) << high.warning;
+  EXPECT_THROW(check_resize_range(0, 352, 96, 256, 0.5, 0.6), Error);
+}
+
 TEST(Image, ApplyAndNormalize) {
   ImageU8 img;
   img.width = 160;
@@ -294,6 +325,7 @@ TEST(Image, FusedDecodeResizeCropIsExactOnSyntheticJpegs) {
     expect_fused_equals_reference(bytes, aug(333, 211, 3, 7, 100, 50, true), what);          // no resize
     expect_fused_equals_reference(bytes, aug(500, 317, 100, 200, 256, 117, false), what);    // upscale
     expect_fused_equals_reference(bytes, aug(150, 95, 400, 0, 64, 32, false), what);         // outside: zeros
+    expect_fused_equals_reference(bytes, aug(61, 40, 0, 0, 61, 40, true), what);             // strong downscale: 23 taps
   }
 }
 
