@@ -33,6 +33,11 @@ data:
   version: v1.0-synth
   source_size: [198, 352]
   input_size: [96, 256]
+  augment:
+    resize_lim: [0.38, 0.55]  # the reference's absolute range, kept on purpose although it misses this size's test
+                              # scale 0.727 (train warns; up to 59 % zero fill): the relative range [0.63, 0.91] and a
+                              # full-height input both gave lower forecast averages on every seed tried (mIoU avg
+                              # 1.32 / 1.26 vs 1.82 over 3 / 2 seeds; docs/training.md, "Image scale")
   num_workers: 2
 train:
   epochs: 10

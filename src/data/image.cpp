@@ -4,6 +4,7 @@
 #include <jpeglib.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
@@ -354,10 +355,12 @@ void horizontal_row(const uint8_t* row, uint8_t* orow, const ResizePlan& p, int 
   }
 }
 
+std::atomic<bool> g_vector_resize{true};
+
 #if SW_RESIZE_X86
 bool cpu_has_avx2() {
   static const bool has = __builtin_cpu_supports("avx2");
-  return has;
+  return has && g_vector_resize.load(std::memory_order_relaxed);
 }
 
 // Pairs of taps per kept output column: column xx - ox0 owns pairs_of(p) blocks of 8 int32
@@ -502,9 +505,17 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
     const int32_t* k = &p.kv[static_cast<size_t>(yy) * p.ksv];
     std::fill(acc.begin(), acc.end(), 1 << (kPrecisionBits - 1));
     int32_t* a = acc.data();
-    for (int y = 0; y < ycnt; ++y)
-      vertical_accumulate(a, src + static_cast<size_t>(ymin + y - src_row0) * src_stride, k[y], n);
-    vertical_store(orow, a, n);
+    if (g_vector_resize.load(std::memory_order_relaxed)) {
+      for (int y = 0; y < ycnt; ++y)
+        vertical_accumulate(a, src + static_cast<size_t>(ymin + y - src_row0) * src_stride, k[y], n);
+      vertical_store(orow, a, n);
+    } else {
+      for (int y = 0; y < ycnt; ++y) {
+        const uint8_t* srow = src + static_cast<size_t>(ymin + y - src_row0) * src_stride;
+        for (int i = 0; i < n; ++i) a[i] += static_cast<int32_t>(srow[i]) * k[y];
+      }
+      for (int i = 0; i < n; ++i) orow[i] = clip8(a[i]);
+    }
   }
   if (aug.flip) flip_horizontal(out);
   return out;
@@ -535,6 +546,16 @@ bool jpeg_size(const std::string& bytes, int* w, int* h, char* message) {
 ImageU8 augment_rows(const ImageU8& rows, int row_offset, int full_h, const ImageAug& aug) {
   ResizePlan p = plan_resize(rows.width, full_h, aug);
   return resize_crop_plan(rows, row_offset, p, aug);
+}
+
+void set_vector_resize_enabled(bool enabled) { g_vector_resize.store(enabled, std::memory_order_relaxed); }
+
+bool vector_resize_active() {
+#if SW_RESIZE_X86
+  return cpu_has_avx2();
+#else
+  return false;
+#endif
 }
 
 ImageU8 decode_augmented_jpeg(const std::string& bytes, const std::string& what, const ImageAug& aug) {

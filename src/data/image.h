@@ -83,6 +83,12 @@ ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug);
 /// crop's window are skipped (jpeg_skip_scanlines), those below are not decoded, and the Pillow passes run only
 /// on the kept region. Byte-identical to apply_augmentation(decode, aug) (tested); decodes with libjpeg-turbo
 /// (bit-identical to OpenCV, tested). DataError naming `what` / `path` on a corrupt or unreadable file.
+/// The fused path's resize passes use AVX2 where the CPU has it (byte-identical to the scalar passes). Switch for
+/// side-by-side timing (`bench --mode loader` reports both; `--scalar-resize` runs the whole loader on the scalar
+/// passes). Process-wide; not meant to be flipped while loader threads run.
+void set_vector_resize_enabled(bool enabled);
+/// Whether the vector passes run: enabled and supported by this CPU.
+bool vector_resize_active();
 ImageU8 decode_augmented_jpeg(const std::string& bytes, const std::string& what, const ImageAug& aug);
 ImageU8 load_augmented_image(const std::string& path, const ImageAug& aug);
 /// The same resize/crop/flip on already decoded rows: `rows` holds image rows [row_offset, row_offset +

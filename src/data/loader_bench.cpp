@@ -90,6 +90,28 @@ std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed,
   return {reference, fused};
 }
 
+/// ms per image of decode_augmented_jpeg over `paths` with `aug`, scalar resize passes vs vector ones (files read
+/// once; each path timed `reps` times, alternating so that both see the same cache state).
+std::pair<double, double> time_resize(const std::vector<std::string>& paths, const ImageAug& aug, int reps) {
+  std::vector<std::string> bytes;
+  for (const auto& p : paths) {
+    std::ifstream f(p, std::ios::binary);
+    bytes.emplace_back(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  }
+  const bool was = vector_resize_active();
+  double t[2] = {0, 0};
+  for (int r = 0; r < reps; ++r)
+    for (int v = 0; v < 2; ++v) {
+      set_vector_resize_enabled(v == 1);
+      const auto t0 = std::chrono::steady_clock::now();
+      for (size_t i = 0; i < bytes.size(); ++i) decode_augmented_jpeg(bytes[i], paths[i], aug);
+      t[v] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+  set_vector_resize_enabled(was);
+  const double n = static_cast<double>(reps) * static_cast<double>(bytes.size());
+  return {1e3 * t[0] / n, 1e3 * t[1] / n};
+}
+
 }  // namespace
 
 LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions& temporal,
@@ -122,7 +144,11 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
     r.gt = o.gt == "on" || (o.gt == "auto" && fs::exists(gt0));
     ds->options().load_occ = r.gt;
   }
+  set_vector_resize_enabled(!o.scalar_resize);
+  r.vector_resize = vector_resize_active();
   // warm-up (untimed, calling thread): page cache, allocator, first-touch
+  std::vector<std::string> first_paths;
+  ImageAug first_aug;
   for (int i = 0; i < std::max(1, o.warmup); ++i) {
     LoadedSample s = ds->get(static_cast<size_t>(i) % ds->size(), o.seed + static_cast<uint64_t>(i));
     if (i == 0) {
@@ -130,6 +156,8 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
       ImageU8 first = read_jpeg(s.image_paths.at(0));
       r.src_w = first.width;
       r.src_h = first.height;
+      first_paths = s.image_paths;
+      first_aug = s.aug;
     }
   }
   // timed: whole epochs over at most `samples` samples (evenly spaced), so that no prefetched work is left
@@ -167,6 +195,8 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
   if (r.photometric)
     std::tie(r.photometric_ms_reference, r.photometric_ms) =
         time_photometric(cfg, o.seed, static_cast<int>(std::max<int64_t>(r.images_per_sample, 6)));
+  std::tie(r.resize_ms_scalar, r.resize_ms_vector) = time_resize(first_paths, first_aug, 2);
+  set_vector_resize_enabled(true);
   return r;
 }
 
@@ -201,6 +231,9 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
     add("photometric_ms_per_image_scalar_reference", n(r.photometric_ms_reference));
     add("photometric_ms_per_image", n(r.photometric_ms));
   }
+  add("vector_resize", r.vector_resize ? "true" : "false");
+  add("decode_resize_ms_per_image_scalar", n(r.resize_ms_scalar));
+  add("decode_resize_ms_per_image_vector", n(r.resize_ms_vector));
   add("extrapolated_cores", std::to_string(r.extrapolate_cores));
   add("extrapolated_samples_per_second", n(r.extrapolated_samples_per_second), true);
   return o + "}";

@@ -24,6 +24,7 @@ struct LoaderBenchOptions {
   uint64_t seed = 17;
   int extrapolate_cores = 16;
   bool single_threaded_workers = true;  ///< LoaderOptions::single_threaded_workers (false: each worker may open OpenMP teams)
+  bool scalar_resize = false;  ///< run the whole loader on the scalar resize passes (set_vector_resize_enabled(false))
 };
 
 struct MachineInfo {
@@ -53,6 +54,10 @@ struct LoaderBenchResult {
   /// with photometric jitter: ms per network-size image of the jitter + normalisation step alone, the scalar
   /// transcription of the spec vs the loader's vectorised fused pass (same run, same draws)
   double photometric_ms_reference = 0, photometric_ms = 0;
+  /// the fused decode + resize + crop + flip of the first sample's images with its augmentation draw, ms per image:
+  /// scalar passes vs the vector passes (same run, same bytes; equal when this CPU has no AVX2)
+  double resize_ms_scalar = 0, resize_ms_vector = 0;
+  bool vector_resize = false;  ///< the timed epochs ran the vector passes
 };
 
 /// Run the benchmark on the dataset of `cfg` (data.dataroot / data.version, through the index cache).

@@ -1,0 +1,64 @@
+// `sparseworld bench --mode loader` (data/loader_bench.h) on a small synthetic dataset: what it times and reports,
+// including the side-by-side resize timing and the --scalar-resize switch.
+#include <torch/torch.h>
+
+#include "core/config.h"
+#include "data/image.h"
+#include "data/loader_bench.h"
+#include "test_util.h"
+#include "train_fixtures.h"
+
+namespace sw {
+namespace {
+
+struct LoaderBenchRun {
+  LoaderBenchResult r;
+  std::string json;
+};
+
+LoaderBenchRun run(bool scalar_resize, bool train) {
+  Config c = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
+                         {"data.dataroot=" + test::small_synth_dataset(), "data.source_size=[54,96]",
+                          "data.input_size=[32,64]"});
+  TemporalOptions t;
+  t.num_frames = static_cast<int>(c.model.num_frames);
+  t.num_future = static_cast<int>(c.model.num_future_frames());
+  LoaderBenchOptions o;
+  o.workers = 2;
+  o.samples = 6;
+  o.warmup = 1;
+  o.train = train;
+  o.scalar_resize = scalar_resize;
+  LoaderBenchRun out;
+  out.r = run_loader_bench(c.data, t, o);
+  out.json = loader_bench_json(out.r, config_hash(c));
+  return out;
+}
+
+TEST(LoaderBench, TimesWholeEpochsAndReportsBothResizePaths) {
+  LoaderBenchRun a = run(false, true);
+  EXPECT_EQ(a.r.dataset_samples, 4);          // 2 scenes x 2 temporal samples
+  EXPECT_EQ(a.r.samples, 8);                  // whole epochs: 2 x 4 >= 6
+  EXPECT_EQ(a.r.images_per_sample, 18);       // 3 frames x 6 cameras
+  EXPECT_EQ(a.r.src_w, 96);
+  EXPECT_TRUE(a.r.gt && a.r.gt_points);       // training transform with GT: the workers build the point sets
+  EXPECT_GT(a.r.samples_per_cpu_second, 0);
+  EXPECT_NEAR(a.r.extrapolated_samples_per_second, 16 * a.r.samples_per_cpu_second, 1e-9);
+  EXPECT_GT(a.r.resize_ms_scalar, 0);
+  EXPECT_GT(a.r.resize_ms_vector, 0);
+  EXPECT_EQ(a.r.vector_resize, __builtin_cpu_supports("avx2") != 0);
+  for (const char* k : {"\"samples_per_cpu_second\"", "\"vector_resize\"", "\"decode_resize_ms_per_image_scalar\"",
+                        "\"decode_resize_ms_per_image_vector\"", "\"photometric_ms_per_image\""})
+    EXPECT_NE(a.json.find(k), std::string::npos) << k << " missing in\n" << a.json;
+  EXPECT_TRUE(vector_resize_active() || !__builtin_cpu_supports("avx2")) << "the bench left the vector passes off";
+
+  LoaderBenchRun s = run(true, false);  // --scalar-resize, test transform
+  EXPECT_FALSE(s.r.vector_resize);
+  EXPECT_FALSE(s.r.gt_points);
+  EXPECT_NE(s.json.find("\"vector_resize\": false"), std::string::npos) << s.json;
+  EXPECT_EQ(s.json.find("photometric_ms_per_image"), std::string::npos);  // no jitter in the test transform
+  EXPECT_TRUE(vector_resize_active() || !__builtin_cpu_supports("avx2")) << "the switch was not restored";
+}
+
+}  // namespace
+}  // namespace sw
