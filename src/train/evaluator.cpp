@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,11 +12,14 @@
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/npz.h"
+#include "data/occ_gt.h"
 #include "data/nuscenes_tables.h"
 #include "eval/metric_tables.h"
 #include "eval/occ_metrics.h"
 #include "eval/plan_eval.h"
 #include "eval/voxelize.h"
+#include "losses/nearest_neighbor.h"
+#include "models/point_coder.h"
 #include "train/progress.h"
 #include "train/tass.h"
 
@@ -118,6 +122,9 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json)
   double image_score_change = 0, image_voxel_change = 0;  // the blank-camera diagnostic of the first sample
+  // Threshold-free semantics of the current frame: every predicted point's arg-max class against the label of its
+  // nearest GT point (the loss's target), per target class, summed over samples.
+  std::vector<int64_t> point_targets(kOccNumClasses - 1, 0), point_hits(kOccNumClasses - 1, 0);
   model->eval();
   torch::NoGradGuard ng;
   Progress progress("eval " + split, n, 10, opts.progress);
@@ -135,7 +142,23 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     auto out = model->forward(in);
     std::map<int64_t, torch::Tensor> pred;
     const auto cur_logits = out.layer_logits.back()[0].index_select(0, current_rows);
-    pred[0] = voxelize_occupancy(cur_logits, out.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
+    const auto cur_points = out.layer_points.back()[0].index_select(0, current_rows);
+    pred[0] = voxelize_occupancy(cur_logits, cur_points, vox).cpu();
+    {
+      const OccPoints gt0 = occ_points(s.occ[0]);
+      if (gt0.points.size(0) > 0) {
+        const auto pm = denormalise_points(cur_points.reshape({-1, 3}).to(torch::kCPU, torch::kFloat), cfg.model.pc_range);
+        const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.contiguous());
+        const auto target = gt0.labels.index_select(0, nn.index);
+        const auto hit = cur_logits.reshape({-1, cur_logits.size(-1)}).argmax(1).cpu().eq(target);
+        const auto t = torch::bincount(target, {}, kOccNumClasses - 1);
+        const auto h = torch::bincount(target.masked_select(hit), {}, kOccNumClasses - 1);
+        for (int64_t c = 0; c < kOccNumClasses - 1; ++c) {
+          point_targets[c] += t[c].item<int64_t>();
+          point_hits[c] += h[c].item<int64_t>();
+        }
+      }
+    }
     if (i == 0) {
       // Does the model look at its cameras? The same sample with blank cameras (every normalised pixel 0, i.e. the
       // mean colour): how much the current frame's class scores move, and which share of the occupied voxels
@@ -208,6 +231,23 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["occupied_voxels/gt/" + key] =
         static_cast<double>(std::accumulate(gt_hist[h].begin(), gt_hist[h].end() - 1, int64_t(0))) / static_cast<double>(n);
   }
+  {
+    const int64_t total = std::accumulate(point_targets.begin(), point_targets.end(), int64_t(0));
+    const int64_t hits = std::accumulate(point_hits.begin(), point_hits.end(), int64_t(0));
+    double recall_sum = 0;
+    int64_t present = 0;
+    for (size_t c = 0; c < point_targets.size(); ++c)
+      if (point_targets[c] > 0) {
+        recall_sum += static_cast<double>(point_hits[c]) / static_cast<double>(point_targets[c]);
+        ++present;
+      }
+    const double t = static_cast<double>(std::max<int64_t>(total, 1));
+    sum.scalars["diagnostics/point_class/accuracy"] = static_cast<double>(hits) / t;
+    sum.scalars["diagnostics/point_class/majority_share"] =
+        static_cast<double>(*std::max_element(point_targets.begin(), point_targets.end())) / t;
+    sum.scalars["diagnostics/point_class/balanced_accuracy"] = present > 0 ? recall_sum / static_cast<double>(present) : 0.0;
+    sum.scalars["diagnostics/point_class/classes_present"] = static_cast<double>(present);
+  }
   sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change;
   sum.scalars["diagnostics/blank_cameras/voxel_change"] = image_voxel_change;
   sum.scalars["miou/avg"] = ev.average_miou();
@@ -264,6 +304,13 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
                  blank_msg);
   else
     spdlog::info("{}", blank_msg);
+  spdlog::info("eval: current-frame points whose arg-max class is their nearest GT voxel's label: {:.1f} % (the majority "
+               "label alone: {:.1f} %), mean recall over the {:.0f} target classes {:.1f} % (a constant classifier: {:.1f} %)",
+               100 * sum.scalars["diagnostics/point_class/accuracy"], 100 * sum.scalars["diagnostics/point_class/majority_share"],
+               sum.scalars["diagnostics/point_class/classes_present"],
+               100 * sum.scalars["diagnostics/point_class/balanced_accuracy"],
+               sum.scalars["diagnostics/point_class/classes_present"] > 0
+                   ? 100.0 / sum.scalars["diagnostics/point_class/classes_present"] : 0.0);
   return sum;
 }
 

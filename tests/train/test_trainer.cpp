@@ -139,6 +139,41 @@ TEST(Trainer, EvalBlankCameraDiagnosticSeesWhetherImagesMatter) {
   EXPECT_LE(live.scalars.at("diagnostics/blank_cameras/voxel_change"), 1.0);
 }
 
+// The threshold-free class diagnostic of `eval`: with the last decoder layer's class logits made constant (weights 0,
+// bias favouring one class), every point predicts that class, so the accuracy is that class's share of the nearest-GT
+// targets and the mean recall is exactly 1 / (classes present).
+TEST(Trainer, EvalPointClassDiagnosticOfAConstantClassifier) {
+  test::TempDir a;
+  Config c = tiny_config(a / "run");
+  torch::manual_seed(3);
+  SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
+  EvalRunOptions eo;
+  eo.progress = false;
+  eo.max_samples = 2;
+  auto live = evaluate_model(m, c, eo);
+  const double present = live.scalars.at("diagnostics/point_class/classes_present");
+  EXPECT_GE(present, 2.0);
+  for (const char* k : {"accuracy", "majority_share", "balanced_accuracy"}) {
+    EXPECT_GE(live.scalars.at(std::string("diagnostics/point_class/") + k), 0.0) << k;
+    EXPECT_LE(live.scalars.at(std::string("diagnostics/point_class/") + k), 1.0) << k;
+  }
+  {
+    torch::NoGradGuard ng;
+    auto& head = m->decoder_layers[m->decoder_layers->size() - 1]->as<DecoderLayer>()->cls_branch;
+    auto* last = (*head)[6]->as<torch::nn::Linear>();
+    last->weight.zero_();
+    last->bias.fill_(-5.0);
+    const int64_t r = last->bias.size(0) / 17;
+    for (int64_t j = 0; j < r; ++j) last->bias[j * 17 + 14] = 5.0;  // terrain for every point
+  }
+  auto flat = evaluate_model(m, c, eo);
+  const double k = flat.scalars.at("diagnostics/point_class/classes_present");
+  ASSERT_GT(flat.scalars.at("diagnostics/point_class/accuracy"), 0.0) << "terrain is not among the targets";
+  EXPECT_NEAR(flat.scalars.at("diagnostics/point_class/balanced_accuracy"), 1.0 / k, 1e-12)
+      << "one class recalled fully, the others not at all";
+  EXPECT_LE(flat.scalars.at("diagnostics/point_class/accuracy"), flat.scalars.at("diagnostics/point_class/majority_share"));
+}
+
 // Every ablation overlay of configs/ablations/ trains through both phases, and the scheduling ones evaluate (what
 // scripts/ablate.sh runs); an overlay that cannot apply to this small model is refused by the config.
 TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
