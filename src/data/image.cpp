@@ -653,7 +653,7 @@ ResizeRangeCheck check_resize_range(int src_h, int src_w, int in_h, int in_w, do
                 (c.max_zero_fill > 0 ? ", and up to " + f(100 * c.max_zero_fill, 0) + " % of a training input is zero fill"
                                      : std::string()) +
                 "; the reference's relative range is [" + f(c.suggested_lo, 3) + ", " + f(c.suggested_hi, 3) +
-                "] (docs/data.md, \"Images\")";
+                "] (docs/data.md, \"Image pipeline\")";
   }
   return c;
 }

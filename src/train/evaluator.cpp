@@ -147,12 +147,13 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     {
       const OccPoints gt0 = occ_points(s.occ[0]);
       if (gt0.points.size(0) > 0) {
-        const auto pm = denormalise_points(cur_points.reshape({-1, 3}).to(torch::kCPU, torch::kFloat), cfg.model.pc_range);
-        const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.contiguous());
-        const auto target = gt0.labels.index_select(0, nn.index);
-        const auto hit = cur_logits.reshape({-1, cur_logits.size(-1)}).argmax(1).cpu().eq(target);
-        const auto t = torch::bincount(target, {}, kOccNumClasses - 1);
-        const auto h = torch::bincount(target.masked_select(hit), {}, kOccNumClasses - 1);
+        // on the model's device (the CUDA grid search there), two 17-bin histograms come back
+        const auto pm = denormalise_points(cur_points.reshape({-1, 3}).to(torch::kFloat), cfg.model.pc_range);
+        const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.to(pm.device()).contiguous());
+        const auto target = gt0.labels.to(pm.device()).index_select(0, nn.index);
+        const auto hit = cur_logits.reshape({-1, cur_logits.size(-1)}).argmax(1).eq(target);
+        const auto t = torch::bincount(target, {}, kOccNumClasses - 1).cpu();
+        const auto h = torch::bincount(target.masked_select(hit), {}, kOccNumClasses - 1).cpu();
         for (int64_t c = 0; c < kOccNumClasses - 1; ++c) {
           point_targets[c] += t[c].item<int64_t>();
           point_hits[c] += h[c].item<int64_t>();
