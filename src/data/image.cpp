@@ -391,47 +391,38 @@ __attribute__((target("avx2"))) inline void store_pixel_avx2(__m256i acc, uint8_
 }
 
 // The same pass, two taps per step: the 6 bytes of taps 2j, 2j+1 spread to lanes [B G R 0 B G R 0] as int32,
-// multiplied by the pair's coefficients and summed, for two source rows at once (one coefficient load for both).
-// Integer sums in another order are the same integers (the partial sums stay far inside int32: |sum| <= 2^21 +
+// multiplied by the pair's coefficients and summed, for R consecutive source rows at once (one coefficient load for
+// all). Integer sums in another order are the same integers (the partial sums stay far inside int32: |sum| <= 2^21 +
 // 255 * sum|k| < 2^31), and >> 22 with signed saturation to int16 then to uint8 is clip8, so the result equals
-// horizontal_row's byte for byte. `row1`/`orow1` may be null (one row). A column whose 8-byte loads would read past
-// `buf_end`, and the last column (its 4-byte store would pass the row's end), run the scalar code.
-__attribute__((target("avx2"))) void horizontal_rows_avx2(const uint8_t* row0, const uint8_t* row1,
-                                                          const uint8_t* buf_end, uint8_t* orow0, uint8_t* orow1,
-                                                          const ResizePlan& p, const int32_t* kp) {
+// horizontal_row's byte for byte. Rows are `stride` bytes apart in the source and `ostride` in the output. A column
+// whose 8-byte loads would read past `buf_end`, and the last column (its 4-byte store would pass the row's end), run
+// the scalar code.
+template <int R>
+__attribute__((target("avx2"))) void horizontal_rows_avx2(const uint8_t* row0, size_t stride, const uint8_t* buf_end,
+                                                          uint8_t* orow0, size_t ostride, const ResizePlan& p,
+                                                          const int32_t* kp) {
   const int np = pairs_of(p);
   const __m128i spread = _mm_setr_epi8(0, 1, 2, -1, 3, 4, 5, -1, -1, -1, -1, -1, -1, -1, -1, -1);
   const __m256i round = _mm256_set1_epi32(1 << (kPrecisionBits - 1));
-  const uint8_t* last = row1 ? row1 : row0;
+  const uint8_t* last = row0 + (R - 1) * stride;
   for (int xx = p.ox0; xx < p.ox1; ++xx) {
     const int xmin = p.bh[xx * 2];
     if (xx == p.ox1 - 1 || last + xmin * 3 + 6 * (np - 1) + 8 > buf_end) {
-      horizontal_row(row0, orow0, p, xx, xx + 1);
-      if (row1) horizontal_row(row1, orow1, p, xx, xx + 1);
+      for (int i = 0; i < R; ++i) horizontal_row(row0 + i * stride, orow0 + i * ostride, p, xx, xx + 1);
       continue;
     }
     const int32_t* k = kp + static_cast<size_t>(xx - p.ox0) * np * 8;
-    const uint8_t* px0 = row0 + xmin * 3;
-    __m256i acc0 = round;
-    if (row1) {
-      const uint8_t* px1 = row1 + xmin * 3;
-      __m256i acc1 = round;
-      for (int j = 0; j < np; ++j) {
-        const __m256i kk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(k + 8 * j));
-        const __m128i b0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px0 + 6 * j));
-        const __m128i b1 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px1 + 6 * j));
-        acc0 = _mm256_add_epi32(acc0, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b0, spread)), kk));
-        acc1 = _mm256_add_epi32(acc1, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b1, spread)), kk));
-      }
-      store_pixel_avx2(acc1, orow1 + (xx - p.ox0) * 3);
-    } else {
-      for (int j = 0; j < np; ++j) {
-        const __m256i kk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(k + 8 * j));
-        const __m128i b0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px0 + 6 * j));
-        acc0 = _mm256_add_epi32(acc0, _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b0, spread)), kk));
+    const uint8_t* px = row0 + xmin * 3;
+    __m256i acc[R];
+    for (int i = 0; i < R; ++i) acc[i] = round;
+    for (int j = 0; j < np; ++j) {
+      const __m256i kk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(k + 8 * j));
+      for (int i = 0; i < R; ++i) {
+        const __m128i b = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(px + i * stride + 6 * j));
+        acc[i] = _mm256_add_epi32(acc[i], _mm256_mullo_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(b, spread)), kk));
       }
     }
-    store_pixel_avx2(acc0, orow0 + (xx - p.ox0) * 3);
+    for (int i = R - 1; i >= 0; --i) store_pixel_avx2(acc[i], orow0 + i * ostride + (xx - p.ox0) * 3);
   }
 }
 #endif
@@ -473,9 +464,10 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
       const std::vector<int32_t> kp = pair_coefficients(p);
       auto src_row = [&](int r) { return rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3; };
       auto out_row = [&](int r) { return tmp.data() + static_cast<size_t>(r) * ncol * 3; };
+      const size_t stride = static_cast<size_t>(W) * 3, ostride = static_cast<size_t>(ncol) * 3;
       int r = 0;
-      for (; r + 1 < nrow; r += 2) horizontal_rows_avx2(src_row(r), src_row(r + 1), buf_end, out_row(r), out_row(r + 1), p, kp.data());
-      if (r < nrow) horizontal_rows_avx2(src_row(r), nullptr, buf_end, out_row(r), nullptr, p, kp.data());
+      for (; r + 3 < nrow; r += 4) horizontal_rows_avx2<4>(src_row(r), stride, buf_end, out_row(r), ostride, p, kp.data());
+      for (; r < nrow; ++r) horizontal_rows_avx2<1>(src_row(r), stride, buf_end, out_row(r), ostride, p, kp.data());
     } else
 #endif
     {
