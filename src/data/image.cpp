@@ -358,7 +358,8 @@ void horizontal_row(const uint8_t* row, uint8_t* orow, const ResizePlan& p, int 
 std::atomic<bool> g_vector_resize{true};
 
 #if SW_RESIZE_X86
-bool cpu_has_avx2() {
+// the AVX2 horizontal pass: enabled (set_vector_resize_enabled) and supported by this CPU
+bool use_avx2_resize() {
   static const bool has = __builtin_cpu_supports("avx2");
   return has && g_vector_resize.load(std::memory_order_relaxed);
 }
@@ -427,14 +428,20 @@ __attribute__((target("avx2"))) void horizontal_rows_avx2(const uint8_t* row0, s
 }
 #endif
 
-// The vertical pass's inner loops, auto-vectorised; the AVX2 clone has the 32-bit multiply the SSE2 baseline lacks.
-// Integer arithmetic: every clone computes the same bytes.
-__attribute__((target_clones("avx2", "default"))) void vertical_accumulate(int32_t* a, const uint8_t* srow, int32_t ky,
-                                                                           int n) {
+// The vertical pass's inner loops. The plain ones are the baseline build's (SSE2); the target_clones wrappers inline
+// them into an AVX2 clone, which has the 32-bit multiply SSE2 lacks. Integer arithmetic: all compute the same bytes.
+inline void vertical_accumulate_plain(int32_t* a, const uint8_t* srow, int32_t ky, int n) {
   for (int i = 0; i < n; ++i) a[i] += static_cast<int32_t>(srow[i]) * ky;
 }
-__attribute__((target_clones("avx2", "default"))) void vertical_store(uint8_t* orow, const int32_t* a, int n) {
+inline void vertical_store_plain(uint8_t* orow, const int32_t* a, int n) {
   for (int i = 0; i < n; ++i) orow[i] = clip8(a[i]);
+}
+__attribute__((target_clones("avx2", "default"))) void vertical_accumulate(int32_t* a, const uint8_t* srow, int32_t ky,
+                                                                           int n) {
+  vertical_accumulate_plain(a, srow, ky, n);
+}
+__attribute__((target_clones("avx2", "default"))) void vertical_store(uint8_t* orow, const int32_t* a, int n) {
+  vertical_store_plain(orow, a, n);
 }
 
 // Source rows [p.sr0, p.sr1) in `rows` (row r of the image at rows.data row r - row_offset, full width) ->
@@ -458,9 +465,9 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
   if (p.need_h) {
     const int nrow = p.sr1 - p.sr0;
     tmp.resize(static_cast<size_t>(nrow) * ncol * 3);
-    const uint8_t* buf_end = rows.data.data() + rows.data.size();
 #if SW_RESIZE_X86
-    if (cpu_has_avx2()) {
+    if (use_avx2_resize()) {
+      const uint8_t* buf_end = rows.data.data() + rows.data.size();
       const std::vector<int32_t> kp = pair_coefficients(p);
       auto src_row = [&](int r) { return rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3; };
       auto out_row = [&](int r) { return tmp.data() + static_cast<size_t>(r) * ncol * 3; };
@@ -475,7 +482,6 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
         horizontal_row(rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3,
                        tmp.data() + static_cast<size_t>(r) * ncol * 3, p, p.ox0, p.ox1);
     }
-    (void)buf_end;
     src = tmp.data();
     src_stride = static_cast<size_t>(ncol) * 3;
     src_row0 = p.sr0;
@@ -497,17 +503,12 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
     const int32_t* k = &p.kv[static_cast<size_t>(yy) * p.ksv];
     std::fill(acc.begin(), acc.end(), 1 << (kPrecisionBits - 1));
     int32_t* a = acc.data();
-    if (g_vector_resize.load(std::memory_order_relaxed)) {
-      for (int y = 0; y < ycnt; ++y)
-        vertical_accumulate(a, src + static_cast<size_t>(ymin + y - src_row0) * src_stride, k[y], n);
-      vertical_store(orow, a, n);
-    } else {
-      for (int y = 0; y < ycnt; ++y) {
-        const uint8_t* srow = src + static_cast<size_t>(ymin + y - src_row0) * src_stride;
-        for (int i = 0; i < n; ++i) a[i] += static_cast<int32_t>(srow[i]) * k[y];
-      }
-      for (int i = 0; i < n; ++i) orow[i] = clip8(a[i]);
+    const bool vec = g_vector_resize.load(std::memory_order_relaxed);
+    for (int y = 0; y < ycnt; ++y) {
+      const uint8_t* srow = src + static_cast<size_t>(ymin + y - src_row0) * src_stride;
+      vec ? vertical_accumulate(a, srow, k[y], n) : vertical_accumulate_plain(a, srow, k[y], n);
     }
+    vec ? vertical_store(orow, a, n) : vertical_store_plain(orow, a, n);
   }
   if (aug.flip) flip_horizontal(out);
   return out;
@@ -544,7 +545,7 @@ void set_vector_resize_enabled(bool enabled) { g_vector_resize.store(enabled, st
 
 bool vector_resize_active() {
 #if SW_RESIZE_X86
-  return cpu_has_avx2();
+  return use_avx2_resize();
 #else
   return false;
 #endif

@@ -17,6 +17,7 @@
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "data/image.h"
+#include "data/json.h"
 #include "data/loader.h"
 #include "data/photometric.h"
 
@@ -94,10 +95,7 @@ std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed,
 /// once; each path timed `reps` times, alternating so that both see the same cache state).
 std::pair<double, double> time_resize(const std::vector<std::string>& paths, const ImageAug& aug, int reps) {
   std::vector<std::string> bytes;
-  for (const auto& p : paths) {
-    std::ifstream f(p, std::ios::binary);
-    bytes.emplace_back(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  }
+  for (const auto& p : paths) bytes.push_back(json::read_text_file(p));  // as load_augmented_image reads them
   const bool was = vector_resize_active();
   double t[2] = {0, 0};
   for (int r = 0; r < reps; ++r)

@@ -181,6 +181,18 @@ const std::array<Vec3, kNumClasses>& class_albedo() {
   return a;
 }
 
+int nearest_albedo_class(const Vec3& c) {
+  int best = -1;
+  double best_r = 1e9;
+  for (int k = 0; k < kNumClasses; ++k) {
+    const Vec3& a = class_albedo()[size_t(k)];
+    double s = std::clamp(c.dot(a) / a.dot(a), 0.15, 1.4);
+    double r = (c - a * s).norm() / std::max(0.05, c.norm());
+    if (r < best_r) best_r = r, best = k;
+  }
+  return best;
+}
+
 // ---- Primitive ----------------------------------------------------------------------------------------------
 
 void Primitive::finalize() {

@@ -603,18 +603,6 @@ TEST(SynthGt, MovingCarVoxelsShiftWithTheCar) {
 // ---- rendering: GT voxels projected with the camera model land on pixels of their class's colour --------------
 
 /// Class whose albedo best explains colour c up to a brightness factor (shading/texture only scale the albedo).
-int nearest_albedo(const Vec3& c) {
-  int best = -1;
-  double best_r = 1e9;
-  for (int k = 0; k < kNumClasses; ++k) {
-    const Vec3& a = class_albedo()[size_t(k)];
-    double s = std::clamp(c.dot(a) / a.dot(a), 0.15, 1.4);  // shading x texture range
-    double r = (c - a * s).norm() / std::max(0.05, c.norm());
-    if (r < best_r) best_r = r, best = k;
-  }
-  return best;
-}
-
 double round_trip_match(const SampleRender& r, const std::vector<std::vector<uint8_t>>& images, int cls,
                         double cam_yaw_error, int* tested) {
   int match = 0;
@@ -638,7 +626,7 @@ double round_trip_match(const SampleRender& r, const std::vector<std::vector<uin
           if (cam_yaw_error == 0 && std::abs(q.norm() - img.dist[pix]) > 0.5) continue;
           const uint8_t* p = &images[c][pix * 3];
           ++*tested;
-          int got = nearest_albedo(Vec3(p[0], p[1], p[2]) * (1.0 / 255.0));
+          int got = nearest_albedo_class(Vec3(p[0], p[1], p[2]) * (1.0 / 255.0));
           match += got == cls;
           if (std::getenv("SW_SYNTH_DEBUG") && cam_yaw_error == 0 && got != cls)
             std::printf("cls %d got %d rgb %d %d %d true-cls %d dist %.1f\n", cls, got, p[0], p[1], p[2], img.cls[pix], q.norm());

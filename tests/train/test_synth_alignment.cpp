@@ -20,20 +20,6 @@
 namespace sw {
 namespace {
 
-/// The class whose albedo best explains an RGB colour (0..1) up to a shading factor (as the synth tests do).
-int nearest_albedo(const Eigen::Vector3d& c) {
-  int best = -1;
-  double best_r = 1e9;
-  for (int k = 0; k < synth::kNumClasses; ++k) {
-    const auto& a0 = synth::class_albedo()[static_cast<size_t>(k)];
-    const Eigen::Vector3d a(a0.x, a0.y, a0.z);
-    const double s = std::clamp(c.dot(a) / a.dot(a), 0.15, 1.4);
-    const double r = (c - a * s).norm() / std::max(0.05, c.norm());
-    if (r < best_r) best_r = r, best = k;
-  }
-  return best;
-}
-
 struct MatchCount {
   int tested = 0, matched = 0;
   double rate() const { return tested ? static_cast<double>(matched) / tested : 0.0; }
@@ -63,11 +49,11 @@ MatchCount project_and_match(const LoadedSample& s, const torch::Tensor& points,
       if (mirror) u = static_cast<double>(W) - u;
       if (u < 0 || vv < 0 || u >= W || vv >= H) continue;
       const int64_t x = static_cast<int64_t>(u), y = static_cast<int64_t>(vv);
-      Eigen::Vector3d rgb;
+      double rgb[3];
       for (int c = 0; c < 3; ++c) rgb[c] = (img[v][c][y][x] * kImageStdRGB[c] + kImageMeanRGB[c]) / 255.0;
-      if (rgb.maxCoeff() < 0.02) continue;  // zero fill (outside the resized image)
+      if (std::max({rgb[0], rgb[1], rgb[2]}) < 0.02) continue;  // zero fill (outside the resized image)
       ++m.tested;
-      m.matched += nearest_albedo(rgb) == cls;
+      m.matched += synth::nearest_albedo_class(synth::Vec3(rgb[0], rgb[1], rgb[2])) == cls;
     }
   }
   return m;

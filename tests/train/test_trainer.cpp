@@ -116,23 +116,33 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
 }
 
+// A randomly initialised tiny model (seed 3) evaluated on the first `samples` samples of the test dataset.
+struct RandomTinyEval {
+  test::TempDir dir;
+  Config cfg;
+  SparseWorld model{nullptr};
+  EvalRunOptions opts;
+  explicit RandomTinyEval(int64_t samples) : cfg(tiny_config(dir / "run")) {
+    torch::manual_seed(3);
+    model = SparseWorld(cfg.model, cfg.data.input_size[0], cfg.data.input_size[1]);
+    opts.progress = false;
+    opts.max_samples = samples;
+  }
+  EvalSummary run() { return evaluate_model(model, cfg, opts); }
+};
+
 // The blank-camera diagnostic of `eval`: a model whose features depend on its images moves when the cameras go
 // blank; one whose image features are constant (FPN weights all zero) gives exactly 0 for both figures.
 TEST(Trainer, EvalBlankCameraDiagnosticSeesWhetherImagesMatter) {
-  test::TempDir a;
-  Config c = tiny_config(a / "run");
-  torch::manual_seed(3);
-  SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
-  EvalRunOptions eo;
-  eo.progress = false;
-  eo.max_samples = 1;
-  auto live = evaluate_model(m, c, eo);
+  RandomTinyEval e(1);
+  auto& m = e.model;
+  auto live = e.run();
   EXPECT_GT(live.scalars.at("diagnostics/blank_cameras/score_change"), 1e-6);
   {
     torch::NoGradGuard ng;
     for (auto& p : m->img_neck->parameters()) p.zero_();
   }
-  auto dead = evaluate_model(m, c, eo);
+  auto dead = e.run();
   EXPECT_EQ(dead.scalars.at("diagnostics/blank_cameras/score_change"), 0.0);
   EXPECT_EQ(dead.scalars.at("diagnostics/blank_cameras/voxel_change"), 0.0);
   EXPECT_GE(live.scalars.at("diagnostics/blank_cameras/voxel_change"), 0.0);
@@ -143,14 +153,9 @@ TEST(Trainer, EvalBlankCameraDiagnosticSeesWhetherImagesMatter) {
 // bias favouring one class), every point predicts that class, so the accuracy is that class's share of the nearest-GT
 // targets and the mean recall is exactly 1 / (classes present).
 TEST(Trainer, EvalPointClassDiagnosticOfAConstantClassifier) {
-  test::TempDir a;
-  Config c = tiny_config(a / "run");
-  torch::manual_seed(3);
-  SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
-  EvalRunOptions eo;
-  eo.progress = false;
-  eo.max_samples = 2;
-  auto live = evaluate_model(m, c, eo);
+  RandomTinyEval e(2);
+  auto& m = e.model;
+  auto live = e.run();
   const double present = live.scalars.at("diagnostics/point_class/classes_present");
   EXPECT_GE(present, 2.0);
   for (const char* k : {"accuracy", "majority_share", "balanced_accuracy"}) {
@@ -166,7 +171,7 @@ TEST(Trainer, EvalPointClassDiagnosticOfAConstantClassifier) {
     const int64_t r = last->bias.size(0) / 17;
     for (int64_t j = 0; j < r; ++j) last->bias[j * 17 + 14] = 5.0;  // terrain for every point
   }
-  auto flat = evaluate_model(m, c, eo);
+  auto flat = e.run();
   const double k = flat.scalars.at("diagnostics/point_class/classes_present");
   ASSERT_GT(flat.scalars.at("diagnostics/point_class/accuracy"), 0.0) << "terrain is not among the targets";
   EXPECT_NEAR(flat.scalars.at("diagnostics/point_class/balanced_accuracy"), 1.0 / k, 1e-12)
