@@ -28,6 +28,8 @@ sw::cli::Register reg{
        app.add_option("--val-scenes", opt->val_scenes,
                       "last scenes listed in splits/val.txt, the rest in train.txt (-1: a quarter, none for one scene)")
            ->capture_default_str();
+       app.add_flag("!--no-semantic-maps", opt->semantic_maps,
+                    "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes pretrain-backbone learns from)");
        app.add_flag("--lidar", opt->lidar_files, "also write samples/LIDAR_TOP/*.pcd.bin (float32 x 5, lidar frame)");
        return [opt, size]() {
          int w = 0, h = 0;

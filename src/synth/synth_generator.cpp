@@ -79,6 +79,14 @@ std::string sensor_filename(const SynthOptions& opt, int scene, const std::strin
 
 }  // namespace
 
+std::string semantic_map_filename(const std::string& image_filename) {
+  const size_t dot = image_filename.rfind('.');
+  const size_t slash = image_filename.rfind('/');
+  const std::string stem = (dot == std::string::npos || (slash != std::string::npos && dot < slash))
+                               ? image_filename : image_filename.substr(0, dot);
+  return "semantic/" + stem + ".npz";
+}
+
 int64_t key_frame_timestamp(int scene, int k) {
   return 1533000000000000LL + int64_t(scene) * 1000000000LL + int64_t(k) * 500000LL;
 }
@@ -257,6 +265,13 @@ SynthStats generate(const SynthOptions& opt) {
             for (size_t c = 0; c < r.cams.size(); ++c)
               write_bytes((fs::path(opt.out) / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
                           jpeg_bytes(r.images[c].rgb, r.images[c].width, r.images[c].height, opt.jpeg_quality));
+            if (opt.semantic_maps)
+              for (size_t c = 0; c < r.cams.size(); ++c) {
+                const CameraImage& im = r.images[c];
+                write_bytes((fs::path(opt.out) /
+                             semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
+                            npz_bytes({{"semantics", {int64_t(im.height), int64_t(im.width)}, &im.cls}}));
+              }
             if (opt.lidar_files) {
               Pose e2l = lidar_to_ego().inverse();
               std::string bin;

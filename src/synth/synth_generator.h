@@ -1,6 +1,9 @@
 // `sparseworld synth`: writes a synthetic dataset in the nuScenes v1.0 + Occ3D on-disk layout (docs/synth.md):
 //   <out>/v1.0-synth/*.json, <out>/samples/CAM_*/*.jpg, <out>/gts/<scene>/<sample_token>/labels.npz,
-//   optionally <out>/samples/LIDAR_TOP/*.pcd.bin, and <out>/splits/{train,val}.txt (scene names).
+//   optionally <out>/samples/LIDAR_TOP/*.pcd.bin, <out>/splits/{train,val}.txt (scene names), and per camera image
+//   a semantic map <out>/semantic/samples/CAM_*/*.npz (the image's path with .npz for .jpg; one uint8 member
+//   `semantics`, height x width, the Occ3D class of the surface each pixel sees, 17 = sky), the 2-D labels of
+//   `sparseworld pretrain-backbone`.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -21,8 +24,13 @@ struct SynthOptions {
   int jpeg_quality = 90;
   bool lidar_files = false;  ///< write samples/LIDAR_TOP/*.pcd.bin (float32 x 5 per point, lidar frame)
   int lidar_azimuth_steps = 1024;
+  bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class of each camera image)
   int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
 };
+
+/// Path (relative to the dataset root) of the semantic map of a camera image at `image_filename` (a sample_data
+/// filename, samples/CAM_*/<name>.jpg): semantic/<image_filename with .npz for its extension>.
+std::string semantic_map_filename(const std::string& image_filename);
 
 /// Key-frame spacing (s) and the timestamp (µs) of key frame k of a scene.
 constexpr double kKeyFrameDt = 0.5;

@@ -1,0 +1,307 @@
+#include "train/backbone_pretrain.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <future>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include "core/error.h"
+#include "data/dataset.h"
+#include "data/image.h"
+#include "data/npz.h"
+#include "data/photometric.h"
+#include "data/temporal.h"
+#include "models/resnet.h"
+#include "synth/synth_generator.h"
+#include "train/bench_common.h"
+#include "train/checkpoint.h"
+
+namespace fs = std::filesystem;
+
+namespace sw {
+
+namespace {
+
+constexpr int kSegClasses = 18;  // Occ3D 0..16 + sky
+constexpr uint8_t kIgnore = 255;
+
+struct SegImage {
+  std::string image, labels;
+};
+
+// The camera images of a split's key frames, with their semantic maps.
+std::vector<SegImage> split_images(const NuScenesTables& t, const std::string& split) {
+  std::vector<SegImage> out;
+  for (int32_t scene : resolve_split(t, split))
+    for (int32_t s : t.scenes[size_t(scene)].samples)
+      for (const char* ch : kCameraOrder) {
+        const NuSampleData& sd = t.key_frame(s, ch);
+        out.push_back({(fs::path(t.dataroot) / sd.filename).string(), semantic_map_path(t.dataroot, sd.filename)});
+      }
+  return out;
+}
+
+// Per-level 1x1 classifiers of C2..C5, upsampled to the C2 grid and summed.
+struct SegHeadImpl : torch::nn::Module {
+  explicit SegHeadImpl(const std::vector<int64_t>& channels) {
+    for (size_t i = 0; i < channels.size(); ++i)
+      heads.push_back(register_module("level" + std::to_string(i),
+                                      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels[i], kSegClasses, 1))));
+  }
+  /// levels (N, c_i, h_i, w_i) -> logits (N, 18, h_0, w_0)
+  torch::Tensor forward(const std::vector<torch::Tensor>& levels) {
+    const auto size = std::vector<int64_t>{levels[0].size(2), levels[0].size(3)};
+    torch::Tensor sum = heads[0]->forward(levels[0]);
+    for (size_t i = 1; i < levels.size(); ++i)
+      sum = sum + torch::nn::functional::interpolate(
+                      heads[i]->forward(levels[i]),
+                      torch::nn::functional::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(false));
+    return sum;
+  }
+  std::vector<torch::nn::Conv2d> heads;
+};
+TORCH_MODULE(SegHead);
+
+struct Batch {
+  torch::Tensor images;  // (B, 3, H, W) float
+  torch::Tensor labels;  // (B, gh, gw) long, 255 = ignore
+};
+
+// Loads `idx` with a training draw (train) or the test transform.
+Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& idx, const Config& cfg, int gh, int gw,
+                 bool train, uint64_t seed) {
+  const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
+  const int src_h = int(cfg.data.source_size[0]), src_w = int(cfg.data.source_size[1]);
+  const auto& a = cfg.data.augment;
+  Batch b;
+  const int64_t B = int64_t(idx.size());
+  b.images = torch::empty({B, 3, in_h, in_w}, torch::kFloat);
+  b.labels = torch::empty({B, gh, gw}, torch::kLong);
+  const size_t plane = size_t(in_h) * size_t(in_w);
+  for (int64_t i = 0; i < B; ++i) {
+    const SegImage& im = imgs[idx[size_t(i)]];
+    std::mt19937_64 rng(seed * 1000003ULL + idx[size_t(i)]);
+    const ImageAug aug = train ? train_augmentation(src_h, src_w, in_h, in_w, a.resize_lim[0], a.resize_lim[1],
+                                                    a.rand_flip, rng)
+                               : test_augmentation(src_h, src_w, in_h, in_w);
+    const ImageU8 img = load_augmented_image(im.image, aug);
+    float* dst = b.images.data_ptr<float>() + size_t(i) * 3 * plane;
+    if (train && a.photometric)
+      photometric_normalize_bgr(img.data.data(), plane, draw_photometric(a, rng), kImageMeanRGB, kImageStdRGB, dst);
+    else
+      normalize_image_into(img, dst);
+    const SemanticMap map = read_semantic_map(im.labels);
+    const auto grid = augmented_label_grid(map, in_h, in_w, gh, gw, aug.resize_w, aug.resize_h, aug.crop_x, aug.crop_y,
+                                           aug.flip);
+    int64_t* l = b.labels.data_ptr<int64_t>() + size_t(i) * grid.size();
+    for (size_t k = 0; k < grid.size(); ++k) l[k] = grid[k];
+  }
+  return b;
+}
+
+double lr_at(const BackbonePretrainOptions& o, int64_t step) {
+  if (step < o.warmup) return o.lr * (0.1 + 0.9 * double(step) / double(std::max<int64_t>(1, o.warmup)));
+  const double p = double(step - o.warmup) / double(std::max<int64_t>(1, o.steps - o.warmup));
+  return o.lr * (0.01 + 0.99 * 0.5 * (1 + std::cos(M_PI * std::min(1.0, p))));
+}
+
+}  // namespace
+
+std::string semantic_map_path(const std::string& dataroot, const std::string& image_filename) {
+  return (fs::path(dataroot) / synth::semantic_map_filename(image_filename)).string();
+}
+
+SemanticMap read_semantic_map(const std::string& path) {
+  SW_CHECK_DATA(fs::exists(path), "semantic map '", path,
+                "' does not exist (sparseworld synth writes one per camera image; --no-semantic-maps skips them)");
+  const NpyArray a = read_npy_member(path, "semantics");
+  SW_CHECK_DATA(a.descr == "|u1" && a.shape.size() == 2 && !a.fortran_order, "semantic map '", path,
+                "' member 'semantics': expected a 2-D C-order uint8 array (H, W), got dtype ", a.descr, " shape ",
+                a.shape_str(), a.fortran_order ? " (Fortran order)" : "");
+  SemanticMap m;
+  m.height = int(a.shape[0]);
+  m.width = int(a.shape[1]);
+  m.labels = a.data;
+  for (uint8_t v : m.labels)
+    SW_CHECK_DATA(v < kSegClasses, "semantic map '", path, "': label ", int(v), " is not a class 0..17");
+  return m;
+}
+
+std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, int out_h, int out_w, int grid_h, int grid_w,
+                                          int resize_w, int resize_h, int crop_x, int crop_y, bool flip) {
+  std::vector<uint8_t> out(size_t(grid_h) * size_t(grid_w), kIgnore);
+  const double sx = double(map.width) / resize_w, sy = double(map.height) / resize_h;
+  for (int i = 0; i < grid_h; ++i) {
+    const double v = (i + 0.5) * out_h / grid_h + crop_y;  // row in the resized image
+    if (v < 0 || v >= resize_h) continue;
+    const int y = std::min(map.height - 1, int(v * sy));
+    for (int j = 0; j < grid_w; ++j) {
+      double u = (j + 0.5) * out_w / grid_w;
+      if (flip) u = out_w - u;
+      u += crop_x;
+      if (u < 0 || u >= resize_w) continue;
+      const int x = std::min(map.width - 1, int(u * sx));
+      out[size_t(i) * grid_w + j] = map.labels[size_t(y) * map.width + x];
+    }
+  }
+  return out;
+}
+
+std::string BackbonePretrainReport::json() const {
+  std::ostringstream o;
+  o.precision(6);
+  o << "{\"steps\": " << steps << ", \"train_images\": " << train_images << ", \"val_images\": " << val_images
+    << ", \"seconds\": " << seconds << ", \"first_loss\": " << first_loss << ", \"last_loss\": " << last_loss
+    << ", \"val_pixel_accuracy\": " << val_pixel_accuracy << ", \"val_majority_share\": " << val_majority_share
+    << ", \"val_miou\": " << val_miou << ", \"val_class_iou\": [";
+  for (size_t c = 0; c < val_class_iou.size(); ++c)
+    o << (c ? ", " : "") << (std::isnan(val_class_iou[c]) ? std::string("null") : std::to_string(val_class_iou[c]));
+  o << "]}";
+  return o.str();
+}
+
+BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretrainOptions& opt) {
+  SW_CHECK(!opt.out.empty(), "pretrain-backbone: --out is required");
+  SW_CHECK(opt.steps > 0 && opt.batch > 0, "pretrain-backbone: --steps and --batch must be positive");
+  const torch::Device dev = bench::resolve_device(opt.device);
+  const auto tables = load_tables(cfg.data);
+  const std::vector<SegImage> train_imgs = split_images(*tables, cfg.data.train_split);
+  std::vector<SegImage> val_imgs;
+  if (opt.eval_images > 0 && !cfg.data.val_split.empty()) val_imgs = split_images(*tables, cfg.data.val_split);
+  SW_CHECK_DATA(!train_imgs.empty(), "pretrain-backbone: split '", cfg.data.train_split, "' of ", cfg.data.dataroot,
+                " has no camera images");
+  SW_CHECK_DATA(fs::exists(train_imgs.front().labels), "pretrain-backbone: no semantic map for '",
+                train_imgs.front().image, "' (expected ", train_imgs.front().labels,
+                "). Semantic maps come with `sparseworld synth`; real nuScenes has none: load ImageNet/nuImages "
+                "weights with model.backbone.pretrained instead");
+
+  torch::manual_seed(uint64_t(cfg.seed));
+  ResNet net(ResNetOptions().depth(cfg.model.backbone.depth).frozen_stages(-1).norm_eval(false).with_cp(false));
+  SegHead head(net->out_channels());
+  net->to(dev);
+  head->to(dev);
+  std::vector<torch::Tensor> params = net->parameters();
+  for (auto& p : head->parameters()) params.push_back(p);
+  torch::optim::AdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay));
+
+  const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
+  const int gh = (in_h + 3) / 4, gw = (in_w + 3) / 4;  // the C2 grid (stride 4, rounded up as the convolutions)
+  std::mt19937_64 pick(uint64_t(cfg.seed) ^ 0x5e9b1ab5ULL);
+  std::uniform_int_distribution<size_t> uni(0, train_imgs.size() - 1);
+  auto draw = [&](int64_t step) {
+    std::vector<size_t> idx(size_t(opt.batch));
+    for (auto& i : idx) i = uni(pick);
+    return std::async(std::launch::async, load_batch, std::cref(train_imgs), idx, std::cref(cfg), gh, gw, true,
+                      uint64_t(cfg.seed) * 7919ULL + uint64_t(step));
+  };
+  spdlog::info("pretrain-backbone: ResNet-{} on {} training images ({} held out), {} steps x {} images at {}x{}, "
+               "labels on a {}x{} grid, device {}",
+               cfg.model.backbone.depth, train_imgs.size(), val_imgs.size(), opt.steps, opt.batch, in_w, in_h, gw, gh,
+               dev.str());
+
+  BackbonePretrainReport rep;
+  rep.train_images = int64_t(train_imgs.size());
+  rep.val_images = int64_t(val_imgs.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  net->train();
+  head->train();
+  auto next = draw(0);
+  double window_loss = 0, window_correct = 0, window_pixels = 0;
+  int64_t window_steps = 0;
+  for (int64_t step = 0; step < opt.steps; ++step) {
+    Batch b = next.get();
+    if (step + 1 < opt.steps) next = draw(step + 1);
+    const double lr = lr_at(opt, step);
+    for (auto& g : optim.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+    const torch::Tensor x = b.images.to(dev), y = b.labels.to(dev);
+    const torch::Tensor logits = head->forward(net->forward(x));
+    const torch::Tensor loss = torch::nn::functional::cross_entropy(
+        logits, y, torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
+    optim.zero_grad();
+    loss.backward();
+    optim.step();
+    const double l = loss.item<double>();
+    SW_CHECK(std::isfinite(l), "pretrain-backbone: non-finite loss at step ", step, " (lower --lr)");
+    {
+      torch::NoGradGuard ng;
+      const torch::Tensor valid = y.ne(kIgnore);
+      window_correct += (logits.argmax(1).eq(y) & valid).sum().item<double>();
+      window_pixels += valid.sum().item<double>();
+    }
+    window_loss += l;
+    ++window_steps;
+    if ((step + 1) % opt.log_every == 0 || step + 1 == opt.steps) {
+      const double mean = window_loss / double(window_steps);
+      if (rep.first_loss == 0) rep.first_loss = mean;
+      rep.last_loss = mean;
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      spdlog::info("pretrain-backbone: step {}/{} loss {:.4f} pixel accuracy {:.3f} lr {:.2e} ({:.1f} images/s)",
+                   step + 1, opt.steps, mean, window_correct / std::max(1.0, window_pixels), lr,
+                   double((step + 1) * opt.batch) / s);
+      window_loss = window_correct = window_pixels = 0;
+      window_steps = 0;
+    }
+  }
+  rep.steps = opt.steps;
+
+  if (!val_imgs.empty()) {  // held-out images, test transform, BatchNorm running statistics
+    torch::NoGradGuard ng;
+    net->eval();
+    head->eval();
+    const size_t n = std::min(val_imgs.size(), size_t(opt.eval_images));
+    torch::Tensor conf = torch::zeros({kSegClasses, kSegClasses}, torch::kLong);
+    for (size_t first = 0; first < n; first += size_t(opt.batch)) {
+      std::vector<size_t> idx;
+      for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
+        idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
+      Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, 0);
+      const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu().flatten();
+      const torch::Tensor lab = b.labels.flatten();
+      const torch::Tensor valid = lab.ne(kIgnore);
+      conf += torch::bincount(lab.masked_select(valid) * kSegClasses + pred.masked_select(valid), {},
+                              kSegClasses * kSegClasses)
+                  .view({kSegClasses, kSegClasses});
+    }
+    const auto c = conf.accessor<int64_t, 2>();
+    double total = 0, diag = 0, majority = 0, iou_sum = 0;
+    int present = 0;
+    rep.val_class_iou.assign(kSegClasses, std::numeric_limits<double>::quiet_NaN());
+    for (int k = 0; k < kSegClasses; ++k) {
+      double row = 0, col = 0;
+      for (int j = 0; j < kSegClasses; ++j) row += double(c[k][j]), col += double(c[j][k]);
+      total += row;
+      diag += double(c[k][k]);
+      majority = std::max(majority, row);
+      if (row > 0) {
+        rep.val_class_iou[size_t(k)] = double(c[k][k]) / (row + col - double(c[k][k]));
+        iou_sum += rep.val_class_iou[size_t(k)];
+        ++present;
+      }
+    }
+    rep.val_pixel_accuracy = diag / std::max(1.0, total);
+    rep.val_majority_share = majority / std::max(1.0, total);
+    rep.val_miou = present ? iou_sum / present : 0;
+    spdlog::info("pretrain-backbone: held-out {} images: pixel accuracy {:.3f} (majority class {:.3f}), mIoU {:.3f} "
+                 "over {} classes",
+                 n, rep.val_pixel_accuracy, rep.val_majority_share, rep.val_miou, present);
+  }
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  net->to(torch::kCPU);
+  CheckpointWriter w;
+  w.put_module("model/img_backbone.", *net);
+  w.put("meta/kind", std::string("backbone_pretrain"));
+  w.put("meta/pretrain_report", rep.json());
+  w.put("meta/config_yaml", to_yaml(cfg));
+  w.commit(opt.out);
+  spdlog::info("pretrain-backbone: wrote {} ({:.0f} s); train with --set model.backbone.pretrained={}", opt.out,
+               rep.seconds, opt.out);
+  return rep;
+}
+
+}  // namespace sw
