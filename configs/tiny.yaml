@@ -38,6 +38,10 @@ data:
                               # scale 0.727 (train warns; up to 59 % zero fill): the relative range [0.63, 0.91] and a
                               # full-height input both gave lower forecast averages on every seed tried (mIoU avg
                               # 1.32 / 1.26 vs 1.82 over 3 / 2 seeds; docs/training.md, "Image scale")
+    photometric: false        # the reference's jitter (channel swap p = 0.5, hue, saturation) is for real photographs;
+                              # in the synthetic world colour is what tells the classes apart, and the jitter hid it:
+                              # without it the current frame and the forecast average are better on both seeds tried
+                              # (docs/training.md, "A pretrained backbone")
   num_workers: 2
 train:
   epochs: 10

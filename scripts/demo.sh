@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on a fresh machine, on the embedded synthetic default:
 #   install what is missing -> build -> generate the synthetic world (nuScenes + Occ3D layout) ->
+#   pretrain the image backbone on the world's per-pixel semantic maps (the stand-in for a nuImages backbone) ->
 #   train configs/tiny.yaml (progress display) -> learning-curve PNG -> evaluate on the held-out synthetic scenes -> metrics.json.
 #   -> pictures (BEV + cameras per sample, GIF of the drive).
 # Environment knobs: SW_DEMO_SCENES (8), SW_DEMO_SAMPLES (40), SW_DEMO_EPOCHS (config), SW_DEMO_DATA (data/synth),
@@ -19,23 +20,31 @@ EXTRA=()
 [ -n "${SW_DEMO_EPOCHS:-}" ] && EXTRA+=(--set "train.epochs=${SW_DEMO_EPOCHS}")
 
 stamp="$DATA/.demo_${SCENES}x${SAMPLES}"
-if [ ! -f "$stamp" ]; then
+if [ ! -f "$stamp" ] || [ ! -d "$DATA/semantic" ]; then  # (worlds written before the semantic maps lack them)
   echo "demo: generating the synthetic world ($SCENES scenes x $SAMPLES key frames) in $DATA"
-  rm -rf "$DATA"
+  rm -rf "$DATA" "$WORK/backbone_seg.pt"  # a new world: its backbone is pretrained again
   "$BIN" synth --out "$DATA" --scenes "$SCENES" --samples-per-scene "$SAMPLES" --image-size 352x198 --seed 1
   touch "$stamp"
 fi
 "$BIN" data check --dataroot "$DATA" --version v1.0-synth
 
+BACKBONE="$WORK/backbone_seg.pt"
+if [ ! -f "$BACKBONE" ]; then
+  echo "demo: pretraining the ResNet-18 on the synthetic world's semantic maps into $BACKBONE"
+  mkdir -p "$WORK"
+  "$BIN" pretrain-backbone --config configs/tiny.yaml --set "data.dataroot=$DATA" --out "$BACKBONE" \
+    --json "$WORK/backbone_seg.json"
+fi
 echo "demo: training configs/tiny.yaml into $WORK"
-"$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" --resume auto
+"$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
+  --set "model.backbone.pretrained=$BACKBONE" "${EXTRA[@]}" --resume auto
 CKPT="$(ls -t "$WORK"/checkpoints/epoch_*.pt | head -1)"
 "$BIN" plot --log "$WORK/metrics.jsonl" --out "$WORK/curves.png"
 echo "demo: learning curves in $WORK/curves.png"
 
 echo "demo: evaluating $CKPT on the held-out synthetic scenes"
 "$BIN" eval --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" "${EXTRA[@]}" \
-  --checkpoint "$CKPT" --out "$WORK/eval" --save-predictions
+  --set "model.backbone.pretrained=$BACKBONE" --checkpoint "$CKPT" --out "$WORK/eval" --save-predictions
 cat "$WORK/eval/forecast_table.md"
 echo "demo: metrics in $WORK/eval/metrics.json"
 
