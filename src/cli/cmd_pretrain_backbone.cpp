@@ -31,6 +31,9 @@ sw::cli::Register reg{
            ->check(CLI::PositiveNumber);
        app.add_option("--eval-images", o->eval_images, "held-out (data.val_split) images scored at the end; 0 = none")
            ->capture_default_str()->check(CLI::NonNegativeNumber);
+       app.add_flag("!--no-photometric", o->photometric,
+                    "no photometric jitter (by default the training images get data.augment's jitter, whatever "
+                    "data.augment.photometric says)");
        app.add_option("--json", *json, "also write the report (losses, held-out pixel accuracy and IoU) to this file");
        return [cfg, o, json]() {
          const sw::Config c = sw::load_config(cfg->paths, cfg->overrides);

@@ -74,7 +74,7 @@ struct Batch {
 
 // Loads `idx` with a training draw (train) or the test transform.
 Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& idx, const Config& cfg, int gh, int gw,
-                 bool train, uint64_t seed) {
+                 bool train, bool photometric, uint64_t seed) {
   const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
   const int src_h = int(cfg.data.source_size[0]), src_w = int(cfg.data.source_size[1]);
   const auto& a = cfg.data.augment;
@@ -91,7 +91,7 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
                                : test_augmentation(src_h, src_w, in_h, in_w);
     const ImageU8 img = load_augmented_image(im.image, aug);
     float* dst = b.images.data_ptr<float>() + size_t(i) * 3 * plane;
-    if (train && a.photometric)
+    if (train && photometric)
       photometric_normalize_bgr(img.data.data(), plane, draw_photometric(a, rng), kImageMeanRGB, kImageStdRGB, dst);
     else
       normalize_image_into(img, dst);
@@ -197,12 +197,12 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     std::vector<size_t> idx(size_t(opt.batch));
     for (auto& i : idx) i = uni(pick);
     return std::async(std::launch::async, load_batch, std::cref(train_imgs), idx, std::cref(cfg), gh, gw, true,
-                      uint64_t(cfg.seed) * 7919ULL + uint64_t(step));
+                      opt.photometric, uint64_t(cfg.seed) * 7919ULL + uint64_t(step));
   };
   spdlog::info("pretrain-backbone: ResNet-{} on {} training images ({} held out), {} steps x {} images at {}x{}, "
-               "labels on a {}x{} grid, device {}",
+               "labels on a {}x{} grid, photometric jitter {}, device {}",
                cfg.model.backbone.depth, train_imgs.size(), val_imgs.size(), opt.steps, opt.batch, in_w, in_h, gw, gh,
-               dev.str());
+               opt.photometric ? "on" : "off", dev.str());
 
   BackbonePretrainReport rep;
   rep.train_images = int64_t(train_imgs.size());
@@ -259,7 +259,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
       std::vector<size_t> idx;
       for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
         idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
-      Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, 0);
+      Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, 0);
       const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu().flatten();
       const torch::Tensor lab = b.labels.flatten();
       const torch::Tensor valid = lab.ne(kIgnore);

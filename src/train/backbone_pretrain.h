@@ -7,7 +7,10 @@
 // Network: the config's ResNet (model.backbone.depth, BatchNorm in training mode, nothing frozen) + a linear head
 // per level (1x1 convolution of C2..C5 to 18 logits, bilinearly upsampled to the C2 grid and summed); per-pixel
 // cross-entropy at the C2 grid (stride 4) against the nearest source pixel of each cell centre, mapped back
-// through the sample's augmentation (data.augment: resize range, crop, flip, photometric jitter, as in training);
+// through the sample's augmentation (data.augment's resize range, crop and flip, as in training; the photometric
+// jitter of data.augment's parameters whatever data.augment.photometric says, unless `photometric` is off: colour
+// augmentation is part of pretraining a backbone, and on the synthetic world the backbone pretrained with it gave
+// the better world model, also when the world model itself trains without it; docs/training.md);
 // cells outside the source image are ignored. AdamW (train.weight_decay), linear warm-up then cosine decay.
 // The result is a sparseworld checkpoint whose model/img_backbone.* tensors model.backbone.pretrained loads.
 #pragma once
@@ -28,6 +31,7 @@ struct BackbonePretrainOptions {
   std::string device = "cpu";   ///< cpu, cuda or auto
   int64_t log_every = 25;       ///< steps between progress lines
   int64_t eval_images = 240;    ///< held-out images scored at the end (test transform); 0 = none
+  bool photometric = true;      ///< photometric jitter of the training images (data.augment's parameters)
 };
 
 struct BackbonePretrainReport {

@@ -19,7 +19,7 @@ struct LoaderBenchRun {
 LoaderBenchRun run(bool scalar_resize, bool train) {
   Config c = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
                          {"data.dataroot=" + test::small_synth_dataset(), "data.source_size=[54,96]",
-                          "data.input_size=[32,64]"});
+                          "data.input_size=[32,64]", "data.augment.photometric=true"});  // jitter timed too
   TemporalOptions t;
   t.num_frames = static_cast<int>(c.model.num_frames);
   t.num_future = static_cast<int>(c.model.num_future_frames());
