@@ -28,10 +28,19 @@ if [ ! -f "$stamp" ] || [ ! -d "$DATA/semantic" ]; then  # (worlds written befor
 fi
 "$BIN" data check --dataroot "$DATA" --version v1.0-synth
 
+# a run folder of another config or demo version cannot be resumed (train refuses a changed config): keep it
+# under a dated name and start afresh
+recipe="$( (cat configs/tiny.yaml configs/sparseworld_r50_704x256.yaml "$0"; echo "$DATA ${EXTRA[*]:-}") | sha1sum | cut -c1-16)"
+if [ -d "$WORK" ] && [ "$(cat "$WORK/.demo_recipe" 2>/dev/null)" != "$recipe" ]; then
+  old="$WORK.$(date +%Y%m%d-%H%M%S)"
+  echo "demo: $WORK holds a run of another config or demo version; moved to $old"
+  mv "$WORK" "$old"
+fi
+mkdir -p "$WORK"
+echo "$recipe" > "$WORK/.demo_recipe"
 BACKBONE="$WORK/backbone_seg.pt"
 if [ ! -f "$BACKBONE" ]; then
   echo "demo: pretraining the ResNet-18 on the synthetic world's semantic maps into $BACKBONE"
-  mkdir -p "$WORK"
   "$BIN" pretrain-backbone --config configs/tiny.yaml --set "data.dataroot=$DATA" --out "$BACKBONE" \
     --json "$WORK/backbone_seg.json"
 fi
