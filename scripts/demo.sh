@@ -30,7 +30,7 @@ fi
 
 # a run folder of another config or demo version cannot be resumed (train refuses a changed config): keep it
 # under a dated name and start afresh
-recipe="$( (cat configs/tiny.yaml configs/sparseworld_r50_704x256.yaml "$0"; echo "$DATA ${EXTRA[*]:-}") | sha1sum | cut -c1-16)"
+recipe="$( (cat configs/tiny.yaml configs/sparseworld_r50_704x256.yaml "$ROOT/scripts/demo.sh"; echo "$DATA ${EXTRA[*]:-}") | sha1sum | cut -c1-16)"
 if [ -d "$WORK" ] && [ "$(cat "$WORK/.demo_recipe" 2>/dev/null)" != "$recipe" ]; then
   old="$WORK.$(date +%Y%m%d-%H%M%S)"
   echo "demo: $WORK holds a run of another config or demo version; moved to $old"
