@@ -16,6 +16,7 @@
 #include "data/npz.h"
 #include "data/photometric.h"
 #include "data/temporal.h"
+#include "eval/occ_metrics.h"
 #include "models/resnet.h"
 #include "synth/synth_generator.h"
 #include "train/bench_common.h"
@@ -96,8 +97,7 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
     else
       normalize_image_into(img, dst);
     const SemanticMap map = read_semantic_map(im.labels);
-    const auto grid = augmented_label_grid(map, in_h, in_w, gh, gw, aug.resize_w, aug.resize_h, aug.crop_x, aug.crop_y,
-                                           aug.flip);
+    const auto grid = augmented_label_grid(map, aug, gh, gw);
     int64_t* l = b.labels.data_ptr<int64_t>() + size_t(i) * grid.size();
     for (size_t k = 0; k < grid.size(); ++k) l[k] = grid[k];
   }
@@ -132,19 +132,18 @@ SemanticMap read_semantic_map(const std::string& path) {
   return m;
 }
 
-std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, int out_h, int out_w, int grid_h, int grid_w,
-                                          int resize_w, int resize_h, int crop_x, int crop_y, bool flip) {
+std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w) {
   std::vector<uint8_t> out(size_t(grid_h) * size_t(grid_w), kIgnore);
-  const double sx = double(map.width) / resize_w, sy = double(map.height) / resize_h;
+  const double sx = double(map.width) / aug.resize_w, sy = double(map.height) / aug.resize_h;
   for (int i = 0; i < grid_h; ++i) {
-    const double v = (i + 0.5) * out_h / grid_h + crop_y;  // row in the resized image
-    if (v < 0 || v >= resize_h) continue;
+    const double v = (i + 0.5) * aug.out_h / grid_h + aug.crop_y;  // row in the resized image
+    if (v < 0 || v >= aug.resize_h) continue;
     const int y = std::min(map.height - 1, int(v * sy));
     for (int j = 0; j < grid_w; ++j) {
-      double u = (j + 0.5) * out_w / grid_w;
-      if (flip) u = out_w - u;
-      u += crop_x;
-      if (u < 0 || u >= resize_w) continue;
+      double u = (j + 0.5) * aug.out_w / grid_w;
+      if (aug.flip) u = aug.out_w - u;
+      u += aug.crop_x;
+      if (u < 0 || u >= aug.resize_w) continue;
       const int x = std::min(map.width - 1, int(u * sx));
       out[size_t(i) * grid_w + j] = map.labels[size_t(y) * map.width + x];
     }
@@ -254,33 +253,30 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     net->eval();
     head->eval();
     const size_t n = std::min(val_imgs.size(), size_t(opt.eval_images));
-    torch::Tensor conf = torch::zeros({kSegClasses, kSegClasses}, torch::kLong);
+    OccConfusion conf(kSegClasses);  // hist[label, prediction]; sky (17) takes the place of free
     for (size_t first = 0; first < n; first += size_t(opt.batch)) {
       std::vector<size_t> idx;
       for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
         idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
       Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, 0);
-      const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu().flatten();
-      const torch::Tensor lab = b.labels.flatten();
-      const torch::Tensor valid = lab.ne(kIgnore);
-      conf += torch::bincount(lab.masked_select(valid) * kSegClasses + pred.masked_select(valid), {},
-                              kSegClasses * kSegClasses)
-                  .view({kSegClasses, kSegClasses});
+      const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu();
+      conf.add(b.labels.clamp_max(kSegClasses - 1), pred, b.labels.ne(kIgnore), "pretrain-backbone held-out batch");
     }
-    const auto c = conf.accessor<int64_t, 2>();
+    // IoU over the classes present in the labels (a class only predicted is not scored), sky included
+    rep.val_class_iou = conf.per_class_iou();
     double total = 0, diag = 0, majority = 0, iou_sum = 0;
     int present = 0;
-    rep.val_class_iou.assign(kSegClasses, std::numeric_limits<double>::quiet_NaN());
     for (int k = 0; k < kSegClasses; ++k) {
-      double row = 0, col = 0;
-      for (int j = 0; j < kSegClasses; ++j) row += double(c[k][j]), col += double(c[j][k]);
+      double row = 0;
+      for (int j = 0; j < kSegClasses; ++j) row += double(conf.at(k, j));
       total += row;
-      diag += double(c[k][k]);
+      diag += double(conf.at(k, k));
       majority = std::max(majority, row);
       if (row > 0) {
-        rep.val_class_iou[size_t(k)] = double(c[k][k]) / (row + col - double(c[k][k]));
         iou_sum += rep.val_class_iou[size_t(k)];
         ++present;
+      } else {
+        rep.val_class_iou[size_t(k)] = std::numeric_limits<double>::quiet_NaN();
       }
     }
     rep.val_pixel_accuracy = diag / std::max(1.0, total);

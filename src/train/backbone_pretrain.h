@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "data/image.h"
 
 namespace sw {
 
@@ -47,7 +48,7 @@ struct BackbonePretrainReport {
   std::string json() const;
 };
 
-/// Path (relative to the dataset root) of the semantic map of the image at `image_filename`.
+/// Path of the semantic map of the image at `image_filename` (a sample_data filename) under `dataroot`.
 std::string semantic_map_path(const std::string& dataroot, const std::string& image_filename);
 
 /// Reads a semantic map: (H, W) uint8 in [0, 17]. DataError naming the file when it is missing, has no
@@ -58,13 +59,13 @@ struct SemanticMap {
 };
 SemanticMap read_semantic_map(const std::string& path);
 
-/// The label grid of an augmented image: for each cell (i, j) of a grid_h x grid_w grid over the out_h x out_w
-/// network input, the label of the source pixel under the cell centre ((j + 0.5) out_w / grid_w,
-/// (i + 0.5) out_h / grid_h), mapped back through flip, crop and resize (the resize from the map's own size to
-/// (resize_w, resize_h), as the image pipeline resizes whatever the real size), or 255 where that point lies outside
-/// the resized source (the zero-filled part of the input). Row-major, grid_h * grid_w entries.
-std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, int out_h, int out_w, int grid_h, int grid_w,
-                                          int resize_w, int resize_h, int crop_x, int crop_y, bool flip);
+/// The label grid of an image augmented by `aug`: for each cell (i, j) of a grid_h x grid_w grid over the
+/// aug.out_h x aug.out_w network input, the label of the source pixel under the cell centre
+/// ((j + 0.5) out_w / grid_w, (i + 0.5) out_h / grid_h), mapped back through flip, crop and resize (the resize from
+/// the map's own size to (aug.resize_w, aug.resize_h), as the image pipeline resizes whatever the real size), or 255
+/// where that point lies outside the resized source (the zero-filled part of the input). Row-major, grid_h * grid_w
+/// entries.
+std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w);
 
 /// Trains and writes the backbone (see the file comment). Throws DataError when the training split has no
 /// semantic maps (real nuScenes has none: load nuImages/ImageNet weights with model.backbone.pretrained instead).

@@ -38,20 +38,32 @@ SemanticMap grid_map() {  // 4 rows x 6 columns, label 3 y + x (0..14)
   return m;
 }
 
+ImageAug draw(int out_h, int out_w, int resize_w, int resize_h, int crop_x, int crop_y, bool flip) {
+  ImageAug a;
+  a.out_h = out_h;
+  a.out_w = out_w;
+  a.resize_w = resize_w;
+  a.resize_h = resize_h;
+  a.crop_x = crop_x;
+  a.crop_y = crop_y;
+  a.flip = flip;
+  return a;
+}
+
 TEST(BackbonePretrain, LabelGridMapsCellCentresBackThroughResizeCropAndFlip) {
   const SemanticMap m = grid_map();
   // a 4 x 6 input, a 2 x 3 grid (cells of 2 x 2 pixels), the 6 x 4 map resized to 12 x 8 (scale 2), crop (2, 4):
   // cell centres v = 1, 3 (+4 = 5, 7 -> map rows 2, 3), u = 1, 3, 5 (+2 = 3, 5, 7 -> map columns 1, 2, 3)
-  EXPECT_EQ(augmented_label_grid(m, 4, 6, 2, 3, 12, 8, 2, 4, false), (std::vector<uint8_t>{7, 8, 9, 10, 11, 12}));
+  EXPECT_EQ(augmented_label_grid(m, draw(4, 6, 12, 8, 2, 4, false), 2, 3), (std::vector<uint8_t>{7, 8, 9, 10, 11, 12}));
   // flipped: the input column u comes from out_w - u = 5, 3, 1 (+2 = 7, 5, 3 -> columns 3, 2, 1)
-  EXPECT_EQ(augmented_label_grid(m, 4, 6, 2, 3, 12, 8, 2, 4, true), (std::vector<uint8_t>{9, 8, 7, 12, 11, 10}));
+  EXPECT_EQ(augmented_label_grid(m, draw(4, 6, 12, 8, 2, 4, true), 2, 3), (std::vector<uint8_t>{9, 8, 7, 12, 11, 10}));
   // a crop above the resized image (crop_y = -2, zero fill): the first row of cells (v = 1 - 2 < 0) is ignored,
   // the second samples map row int(1 / 2) = 0; crop_x = 4: u + 4 = 5, 7, 9 -> columns 2, 3, 4
-  EXPECT_EQ(augmented_label_grid(m, 4, 6, 2, 3, 12, 8, 4, -2, false),
+  EXPECT_EQ(augmented_label_grid(m, draw(4, 6, 12, 8, 4, -2, false), 2, 3),
             (std::vector<uint8_t>{255, 255, 255, 2, 3, 4}));
   // a resize that does not cover the input (6 x 4 kept at its size, 8 x 6 input): cells beyond column 6 / row 4
   // are ignored; a 1:1 grid reads the map itself
-  const auto g = augmented_label_grid(m, 6, 8, 6, 8, 6, 4, 0, 0, false);
+  const auto g = augmented_label_grid(m, draw(6, 8, 6, 4, 0, 0, false), 6, 8);
   for (int y = 0; y < 6; ++y)
     for (int x = 0; x < 8; ++x)
       EXPECT_EQ(g[size_t(y * 8 + x)], (y < 4 && x < 6) ? 3 * y + x : 255) << y << "," << x;
