@@ -149,6 +149,29 @@ TEST(BackbonePretrain, LearnsThePixelClassesAndWritesWeightsThatTrainingLoads) {
   EXPECT_FALSE(torch::equal(after, before));
 }
 
+TEST(BackbonePretrain, JittersByDefaultWhateverTheConfigSaysAndNotWithNoPhotometric) {
+  const std::string& root = test::small_synth_dataset();
+  test::TempDir d;
+  Config cfg = pretrain_config(root);
+  ASSERT_FALSE(cfg.data.augment.photometric);  // configs/tiny.yaml trains the world model without the jitter
+  auto first_loss = [&](bool photometric, bool config_photometric) {
+    Config c = cfg;
+    c.data.augment.photometric = config_photometric;
+    BackbonePretrainOptions o;
+    o.out = d / "b.pt";
+    o.steps = 1;
+    o.batch = 4;
+    o.log_every = 1;
+    o.eval_images = 0;
+    o.photometric = photometric;
+    return pretrain_backbone(c, o).first_loss;
+  };
+  const double jitter = first_loss(true, false), plain = first_loss(false, false);
+  EXPECT_NE(jitter, plain);                   // the same draw of images and crops, different pixels
+  EXPECT_EQ(first_loss(true, true), jitter);  // data.augment.photometric does not decide it
+  EXPECT_EQ(first_loss(false, true), plain);
+}
+
 TEST(BackbonePretrain, ADatasetWithoutSemanticMapsIsAnErrorThatSaysWhatToDo) {
   test::TempDir d;
   synth::SynthOptions s;
