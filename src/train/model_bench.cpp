@@ -38,7 +38,7 @@ namespace {
 struct Variant {
   std::string name;
   bool bf16 = false, kernels = false, channels_last = false, streaming = false, caching = false;
-  bool graph = false;  ///< the decoder head + voxelisation replayed as one CUDA graph (streaming only)
+  bool graph = false;  ///< the decoder head + voxelisation replayed as one CUDA graph (backbone eager)
 };
 
 std::vector<Variant> all_variants(bool cuda) {
@@ -49,7 +49,9 @@ std::vector<Variant> all_variants(bool cuda) {
             {"fast/streaming", true, true, true, true, true},
             {"fast-fp32/streaming", false, true, true, true, true},
             {"fast/streaming+graph", true, true, true, true, true, true},
-            {"fast-fp32/streaming+graph", false, true, true, true, true, true}};
+            {"fast-fp32/streaming+graph", false, true, true, true, true, true},
+            {"fast/full+graph", true, true, true, false, true, true},
+            {"fast-fp32/full+graph", false, true, true, false, true, true}};
   }
   return {{"c10-allocator/full", false, false, false, false, false},
           {"c10-allocator/streaming", false, false, false, true, false},
@@ -149,14 +151,15 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     std::function<void()> step = one;
     std::string note;
 #ifdef SW_WITH_CUDA
-    // CUDA graph of the fixed-shape head: backbone on the new images eagerly, then one graph replay for the
-    // decoder, forecasting, the 7 voxelisations and the trajectory, reading static feature buffers.
+    // CUDA graph of the fixed-shape head: backbone eagerly (streaming: on the 6 new images, the rest from the
+    // frame cache; full: on all 30), then one graph replay for the decoder, forecasting, the 7 voxelisations and
+    // the trajectory, reading static feature buffers.
     std::vector<torch::Tensor> static_levels;
     at::cuda::CUDAGraph graph;
     std::vector<torch::Tensor> graph_out;
     auto backbone = [&]() {
       compat::CudaAutocast ac(var.bf16, at::kBFloat16);
-      auto levels = streamed_levels();
+      auto levels = var.streaming ? streamed_levels() : model->image_levels(images.flatten(0, 1));
       for (size_t l = 0; l < levels.size(); ++l) {
         if (static_levels.size() <= l) static_levels.push_back(levels[l].clone());
         else static_levels[l].copy_(levels[l]);
