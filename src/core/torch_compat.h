@@ -106,3 +106,28 @@ double profiler_event_us(const KinetoEvent& e) {
 }
 
 }  // namespace sw::compat
+
+#include <ATen/core/Tensor.h>
+
+#include <sstream>
+#include <string>
+#include <type_traits>
+
+namespace sw::compat {
+
+/// The key under which torch::optim::Optimizer keeps a parameter's state: 1.13 uses the TensorImpl address
+/// printed by c10::guts::to_string (an ostream of the pointer), 2.x the address itself (a void* key). Derived from
+/// the map's key type, so a subclass's state is found by the library's own save/load.
+template <class StateMap>
+typename StateMap::key_type optimizer_state_key(const StateMap&, const at::Tensor& p) {
+  using Key = typename StateMap::key_type;
+  if constexpr (std::is_same_v<Key, std::string>) {
+    std::ostringstream os;
+    os << static_cast<const void*>(p.unsafeGetTensorImpl());
+    return os.str();
+  } else {
+    return static_cast<Key>(p.unsafeGetTensorImpl());
+  }
+}
+
+}  // namespace sw::compat

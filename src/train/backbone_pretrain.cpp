@@ -21,6 +21,7 @@
 #include "synth/synth_generator.h"
 #include "train/bench_common.h"
 #include "train/checkpoint.h"
+#include "train/multi_tensor_adamw.h"
 
 namespace fs = std::filesystem;
 
@@ -186,7 +187,8 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   head->to(dev);
   std::vector<torch::Tensor> params = net->parameters();
   for (auto& p : head->parameters()) params.push_back(p);
-  torch::optim::AdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay));
+  MultiTensorAdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay),
+                         parse_optimizer_impl(cfg.train.optimizer_impl, "train.optimizer_impl"));
 
   const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
   const int gh = (in_h + 3) / 4, gw = (in_w + 3) / 4;  // the C2 grid (stride 4, rounded up as the convolutions)

@@ -232,7 +232,7 @@ std::string ModelBenchReport::json() const {
   os << "{\"mode\": \"" << mode << "\", \"device\": \"" << device_name << "\", \"torch\": \"" << torch_version
      << "\", \"cuda\": \"" << cuda_version << "\", \"config_hash\": \"" << config_hash << "\", \"batch\": " << batch
      << ", \"images_per_sample\": " << images_per_sample << ", \"queries\": " << queries
-     << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"host_gt_ms\": " << host_gt_ms << ", \"rows\": [";
+     << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"host_gt_ms\": " << host_gt_ms << ", \"param_tensors\": " << param_tensors << ", \"param_elements\": " << param_elements << ", \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
     os << (i ? ", " : "") << "{\"name\": \"" << r.name << "\", \"phase\": \"" << r.phase
@@ -242,7 +242,8 @@ std::string ModelBenchReport::json() const {
        << ", \"streaming\": " << (r.streaming ? "true" : "false")
        << ", \"caching_cpu_allocator\": " << (r.caching_cpu_allocator ? "true" : "false") << ", \"mean_ms\": " << r.mean_ms
        << ", \"p50_ms\": " << r.p50_ms << ", \"p90_ms\": " << r.p90_ms << ", \"fps\": " << r.fps
-       << ", \"cuda_graph\": " << (r.graph ? "true" : "false") << ", \"peak_mem_mb\": " << r.peak_mem_mb
+       << ", \"cuda_graph\": " << (r.graph ? "true" : "false") << ", \"optimizer\": \"" << r.optimizer
+       << "\", \"peak_mem_mb\": " << r.peak_mem_mb
        << ", \"profile_busy_ms\": " << r.profile_busy_ms << ", \"profile_wall_ms\": " << r.profile_wall_ms
        << ", \"note\": \"" << r.note << "\"}";
   }
@@ -260,7 +261,8 @@ std::string ModelBenchReport::table() const {
        << " TFLOP/s, copy " << card_copy_gbps << " GB/s";
   if (mode == "train")
     os << std::fixed << std::setprecision(1) << "; GT point sets built on the host by the loader's workers (not in the step): "
-       << host_gt_ms << " ms per batch";
+       << host_gt_ms << " ms per batch; AdamW over " << param_tensors << " trainable tensors ("
+       << std::setprecision(2) << static_cast<double>(param_elements) / 1e6 << " M values)";
   os << "\n\n| variant | precision | kernels | channels-last | mean ms | p50 ms | p90 ms | "
      << (mode == "train" ? "samples/s" : "FPS") << " | speed-up | peak MB |\n"
      << "|---|---|---|---|---|---|---|---|---|---|\n";

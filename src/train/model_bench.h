@@ -43,6 +43,7 @@ struct ModelBenchRow {
   double mean_ms = 0, p50_ms = 0, p90_ms = 0, fps = 0;  ///< fps = batch / mean latency (train: samples/s)
   double peak_mem_mb = 0;       ///< CUDA: peak allocated by the caching allocator; CPU: process peak RSS so far
   bool graph = false;           ///< head replayed as a CUDA graph
+  std::string optimizer;        ///< train mode: "multi-tensor" | "per-tensor" (AdamW step + gradient clipping)
   std::string note;             ///< e.g. why a graph capture fell back to eager
   /// With --profile: device busy time (sum of CUDA kernel / copy durations) and host wall time per iteration
   /// while profiled; 0 when not profiled or no device events were recorded.
@@ -58,6 +59,7 @@ struct ModelBenchReport {
   /// train: milliseconds to build one batch's GT point sets on the host (attach_gt_points). The trainer's loader
   /// workers do this, off the training thread, so it is not part of the step time (it is part of the loader's rate).
   double host_gt_ms = 0;
+  int64_t param_tensors = 0, param_elements = 0;  ///< train: trainable tensors / values the optimiser updates
   std::vector<ModelBenchRow> rows;
   std::string json() const;
   std::string table() const;  ///< markdown, with speed-ups against the first row

@@ -16,6 +16,7 @@
 #include "ops/cuda_ops.h"
 #include "train/bench_common.h"
 #include "train/model_bench.h"
+#include "train/multi_tensor_adamw.h"
 #include "train/sparse_world_loss.h"
 #include "train/tass.h"
 
@@ -29,6 +30,7 @@ struct TrainVariant {
   /// CPU 1-NN matcher (nearest_neighbor_cpu: SIMD brute force, nearest_neighbor_grid); null = the trainer's choice
   NearestNeighbor (*cpu_nn)(const torch::Tensor&, const torch::Tensor&, int64_t) = nullptr;
   bool brute_nn = false;  ///< CUDA: the brute-force 1-NN kernel instead of the grid search (side-by-side row)
+  OptimizerImpl optim = OptimizerImpl::kAuto;  ///< per_tensor: LibTorch's AdamW + clip_grad_norm_ loops (side by side)
 };
 
 std::vector<TrainVariant> train_variants(bool cuda) {
@@ -36,7 +38,8 @@ std::vector<TrainVariant> train_variants(bool cuda) {
     return {{"plain/fp32", false, false, false},
             {"fast/fp32", false, true, true},
             {"fast/bf16", true, true, true},
-            {"fast/bf16/brute-nn", true, true, true, true, nullptr, true}};
+            {"fast/bf16/brute-nn", true, true, true, true, nullptr, true},
+            {"fast/bf16/per-tensor-adamw", true, true, true, true, nullptr, false, OptimizerImpl::kPerTensor}};
   return {{"c10-allocator/fp32", false, false, false, false, nearest_neighbor_cpu},
           {"caching-allocator/fp32", false, false, false, true, nearest_neighbor_cpu},
           {"caching-allocator/fp32/grid-nn", false, false, false, true, nearest_neighbor_grid}};
@@ -164,7 +167,8 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       std::vector<torch::Tensor> params;
       for (auto& p : model->parameters())
         if (p.requires_grad()) params.push_back(p);
-      torch::optim::AdamW optimizer(params, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
+      MultiTensorAdamW optimizer(params, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay),
+                                 var.optim);
       TemporalScheduler sched(cfg.train.scheduling, caps, cfg.train.tass_distributed, {}, torch::kCPU);
       std::vector<int64_t> stamps_vec = sched.assign();
       double last_loss = 0;
@@ -182,7 +186,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
           loss = sparse_world_loss(out, batch, gt, stamps, phase, m, loss_opts, cfg.train.loss.traj_weight, &sched);
         }
         loss.total.backward();
-        if (cfg.train.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, cfg.train.grad_clip);
+        if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, var.optim);
         optimizer.step();
         last_loss = loss.total.item<double>();  // the trainer reads the loss every step too
         sync(dev);
@@ -196,6 +200,10 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       r.cuda_kernels = var.kernels && dev.is_cuda() && ops::cuda_ops_available();
       r.channels_last = var.channels_last;
       r.caching_cpu_allocator = var.caching;
+      r.optimizer = optimizer.multi_tensor() ? "multi-tensor" : "per-tensor";
+      const ParamCount pc = count_params(params);
+      rep.param_tensors = pc.tensors;
+      rep.param_elements = pc.elements;
       set_timing(r, ms, o.batch, dev);
       spdlog::info("bench train {}: {:.1f} ms per step, {:.2f} samples/s, loss {:.3f}, peak {:.0f} MB", r.name,
                    r.mean_ms, r.fps, last_loss, r.peak_mem_mb);

@@ -53,6 +53,7 @@ struct TrainConfig {
   std::vector<std::string> lr_mult;      ///< "substring=factor": lr multiplier by parameter name (none in the reference)
   std::vector<std::string> decay_mult;   ///< "substring=factor": weight-decay multiplier by parameter name
   std::string precision = "fp32";        ///< fp32 or bf16 (autocast, CUDA only)
+  std::string optimizer_impl = "auto";   ///< AdamW + clipping: auto, multi_tensor, per_tensor (multi_tensor_adamw.h)
   std::string scheduling = "tass";       ///< tass, none ("no temporal difference"), manual ("manually specified")
   std::string tass_distributed = "allreduce";  ///< allreduce M before assignment, or per_rank (reference)
   int64_t max_iters_per_epoch = 0;       ///< 0 = whole epoch
@@ -81,6 +82,9 @@ struct TrainConfig {
             "custom_keys; `sparseworld config params` lists the names and factors)");
     v.field("decay_mult", decay_mult, "like lr_mult, for the weight decay");
     v.choice("precision", precision, {"fp32", "bf16"}, "training precision (bf16 autocast on CUDA)");
+    v.choice("optimizer_impl", optimizer_impl, {"auto", "multi_tensor", "per_tensor"},
+             "AdamW step and gradient clipping: one multi-tensor (foreach) launch per parameter list or LibTorch's "
+             "loop per tensor; the same update and optimiser state (auto: multi_tensor on CUDA)");
     v.choice("scheduling", scheduling, {"tass", "none", "manual"}, "query timestamp scheduling (spec 7; ablation)");
     v.choice("tass_distributed", tass_distributed, {"allreduce", "per_rank"}, "TASS statistics across ranks");
     v.field("max_iters_per_epoch", max_iters_per_epoch, "cap on iterations per epoch (0 = all)", cfg::at_least(0));

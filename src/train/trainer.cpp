@@ -22,6 +22,7 @@
 #include "train/distributed.h"
 #include "train/evaluator.h"
 #include "train/lr_schedule.h"
+#include "train/multi_tensor_adamw.h"
 #include "train/param_groups.h"
 #include "train/pretrained_backbone.h"
 #include "train/progress.h"
@@ -161,8 +162,14 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       make_param_groups(*model, parse_mult_rules(cfg.train.lr_mult, "train.lr_mult"),
                         parse_mult_rules(cfg.train.decay_mult, "train.decay_mult"), cfg.train.lr, cfg.train.weight_decay);
   if (groups.groups.size() > 1 && main_rank) spdlog::info("parameter groups: {}", groups.summary());
-  torch::optim::AdamW optimizer(groups.groups,
-                                torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
+  const OptimizerImpl optim_impl = parse_optimizer_impl(cfg.train.optimizer_impl, "train.optimizer_impl");
+  MultiTensorAdamW optimizer(groups.groups, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay),
+                             optim_impl);
+  if (main_rank) {
+    const ParamCount pc = count_params(params);
+    spdlog::info("optimizer: AdamW over {} trainable tensors ({:.2f} M values), {} step", pc.tensors,
+                 static_cast<double>(pc.elements) / 1e6, optimizer.multi_tensor() ? "multi-tensor" : "per-tensor");
+  }
   std::vector<int64_t> caps{cfg.model.num_query};
   for (auto k : cfg.model.num_fu_query) caps.push_back(k);
   TemporalScheduler::AllReduceFn reduce;
@@ -342,7 +349,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       }
       bad_in_row = 0;
       allreduce_gradients(*collective, *model);
-      if (cfg.train.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, cfg.train.grad_clip);
+      if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, optim_impl);
       optimizer.step();
       ++global_step;
       ++steps_this_run;
