@@ -206,4 +206,14 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
   return L;
 }
 
+void add_loss_terms(const std::vector<std::pair<std::string, torch::Tensor>>& terms, double divisor,
+                    std::map<std::string, double>& out) {
+  if (terms.empty()) return;
+  std::vector<torch::Tensor> values;
+  for (const auto& kv : terms) values.push_back(kv.second.detach().reshape({}).to(torch::kDouble));
+  const torch::Tensor host = torch::stack(values).to(torch::kCPU);
+  const double* v = host.data_ptr<double>();
+  for (size_t i = 0; i < terms.size(); ++i) out[terms[i].first] += v[i] / divisor;
+}
+
 }  // namespace sw

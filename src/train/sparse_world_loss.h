@@ -36,6 +36,11 @@ struct LossTerms {
   torch::Tensor total;                         ///< their sum
 };
 
+/// out[name] += value / divisor for every (name, 0-dim tensor) of `terms`, read from the device in one copy (one
+/// wait instead of one per term); the same doubles as reading each with item<double>().
+void add_loss_terms(const std::vector<std::pair<std::string, torch::Tensor>>& terms, double divisor,
+                    std::map<std::string, double>& out);
+
 /// Normalised points (..., 3) -> metres with pc_range [xmin, ymin, zmin, xmax, ymax, zmax].
 torch::Tensor denormalize_points(const torch::Tensor& p, const std::vector<double>& pc_range);
 

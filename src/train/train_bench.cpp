@@ -185,10 +185,17 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
           SparseWorldOutput out = model->forward(in);
           loss = sparse_world_loss(out, batch, gt, stamps, phase, m, loss_opts, cfg.train.loss.traj_weight, &sched);
         }
+        // as the trainer: the total is read before backward (a non-finite loss skips the step), the terms
+        // once after the update has been queued
+        last_loss = loss.total.item<double>();
         loss.total.backward();
+        std::vector<std::pair<std::string, torch::Tensor>> pending;
+        for (auto& [k, v] : loss.terms)
+          if (v.defined()) pending.emplace_back(k, v.detach());
         if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, var.optim);
         optimizer.step();
-        last_loss = loss.total.item<double>();  // the trainer reads the loss every step too
+        std::map<std::string, double> terms;
+        add_loss_terms(pending, 1.0, terms);
         sync(dev);
       };
       const std::vector<double> ms = time_calls(step, o.warmup, o.steps);

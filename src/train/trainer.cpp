@@ -308,6 +308,9 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       const torch::Tensor stamps = stamps_tensor(stamps_vec, device);
       optimizer.zero_grad();
       std::map<std::string, double> step_terms;
+      // the loss terms are read once, after the optimiser step has been queued: reading them right after
+      // backward() would make the host wait for the device before it queues the clipping and the update
+      std::vector<std::pair<std::string, torch::Tensor>> pending_terms;
       bool finite = true;
       for (int64_t a = 0; a < cfg.train.grad_accum; ++a) {
         std::optional<SampleBatch> next = loader.next();
@@ -331,7 +334,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         if (!finite) continue;
         (loss.total / static_cast<double>(cfg.train.grad_accum)).backward();
         for (auto& [k, v] : loss.terms)
-          if (v.defined()) step_terms[k] += v.item<double>() / cfg.train.grad_accum;
+          if (v.defined()) pending_terms.emplace_back(k, v.detach());
         step_terms["total"] += total / cfg.train.grad_accum;
       }
       if (env.enabled()) {  // one rank's non-finite loss skips the step everywhere
@@ -351,6 +354,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       allreduce_gradients(*collective, *model);
       if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, optim_impl);
       optimizer.step();
+      add_loss_terms(pending_terms, static_cast<double>(cfg.train.grad_accum), step_terms);
       ++global_step;
       ++steps_this_run;
       result.global_step = global_step;

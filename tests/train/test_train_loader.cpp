@@ -37,6 +37,21 @@ void expect_same(const SampleBatch& a, const SampleBatch& b, const std::string& 
   EXPECT_TRUE(torch::equal(a.occ, b.occ)) << what;
 }
 
+TEST(TrainLoader, LossTermsReadInOneCopyEqualPerTermReads) {
+  // the trainer reads the step's loss terms once after the update (add_loss_terms) instead of item() per term
+  const std::vector<std::pair<std::string, torch::Tensor>> terms{
+      {"pts", torch::tensor(0.3f)}, {"cls", torch::tensor(1.7f)}, {"pts", torch::tensor(2.9f)},
+      {"traj", torch::tensor(1e-7, torch::kDouble)}};
+  std::map<std::string, double> got{{"total", 5.0}}, want{{"total", 5.0}};
+  add_loss_terms(terms, 3.0, got);
+  for (const auto& [k, v] : terms) want[k] += v.item<double>() / 3.0;
+  ASSERT_EQ(got.size(), 4u);
+  for (const auto& [k, v] : want) EXPECT_EQ(got.at(k), v) << k;  // the same doubles, bit for bit
+  EXPECT_DOUBLE_EQ(got.at("pts"), (double(0.3f) / 3.0) + (double(2.9f) / 3.0));
+  add_loss_terms({}, 1.0, got);  // nothing to read: unchanged
+  EXPECT_EQ(got.size(), 4u);
+}
+
 TEST(TrainLoader, ResumesMidEpochWithIdenticalBatches) {
   auto ds = train_dataset();
   ASSERT_EQ(ds->size(), 4u);
