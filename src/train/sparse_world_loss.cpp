@@ -77,16 +77,24 @@ std::vector<PointSetSample> make_sets(const torch::Tensor& points_m, const torch
 }
 
 /// TASS statistics (spec 7.1) from a matching of all N queries (query-major, R points each) to the stacked GT.
-void accumulate_stats(TemporalScheduler* sched, const PointSetLossResult& r, const BatchGt& gt) {
-  if (!sched) return;
-  for (size_t b = 0; b < r.pred_to_gt.size(); ++b) {
-    const auto& g = gt.stacked[b];
-    if (g.points.size(0) == 0) continue;
-    sched->accumulate(r.pred_to_gt[b].cpu(), g.labels.cpu(), g.stamps.cpu());
-  }
+void accumulate_stats(TassMatches* tass, const PointSetLossResult& r, const BatchGt& gt) {
+  if (tass) tass->add(r, gt);
 }
 
 }  // namespace
+
+void TassMatches::add(const PointSetLossResult& r, const BatchGt& gt) {
+  for (size_t b = 0; b < r.pred_to_gt.size(); ++b) {
+    const auto& g = gt.stacked[b];
+    if (g.points.size(0) == 0) continue;
+    items.push_back({r.pred_to_gt[b].detach(), g.labels, g.stamps});
+  }
+}
+
+void TassMatches::apply(TemporalScheduler& scheduler) {
+  for (const auto& m : items) scheduler.accumulate(m[0].cpu(), m[1].cpu(), m[2].cpu());
+  items.clear();
+}
 
 PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets, const PointSetLossOptions& opts,
                                          const GlobalNormalizer& norm) {
@@ -127,7 +135,7 @@ PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets
 
 LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& batch, const BatchGt& gt,
                             const torch::Tensor& stamps, const TrainPhase& phase, const ModelConfig& model,
-                            const PointSetLossOptions& loss_opts, double traj_weight, TemporalScheduler* scheduler,
+                            const PointSetLossOptions& loss_opts, double traj_weight, TassMatches* tass,
                             const GlobalNormalizer* norm) {
   LossTerms L;
   const GlobalNormalizer local;
@@ -144,7 +152,7 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
   {
     auto res = point_set_loss_global(make_sets(denormalize_points(out.init_points, r), {}, stacked), loss_opts, gn);
     L.terms["init.loss_pts"] = res.loss_pts;
-    accumulate_stats(scheduler, res, gt);
+    accumulate_stats(tass, res, gt);
   }
 
   const int64_t layers = static_cast<int64_t>(out.layer_points.size());
@@ -156,13 +164,13 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
       auto res = point_set_loss_global(make_sets(pts, logits, stacked), loss_opts, gn);
       L.terms["d" + std::to_string(l) + ".loss_cls"] = res.loss_cls;
       L.terms["d" + std::to_string(l) + ".loss_pts"] = res.loss_pts;
-      if (l < phase.stats_decoder_layers) accumulate_stats(scheduler, res, gt);
+      if (l < phase.stats_decoder_layers) accumulate_stats(tass, res, gt);
     } else {
       if (l < phase.stats_decoder_layers) {
         // [QUIRK] the layer-0 stacked loss is computed for the statistics only (its value is overwritten)
         torch::NoGradGuard ng;
         auto res = point_set_loss(make_sets(pts.detach(), logits.detach(), stacked), loss_opts);
-        accumulate_stats(scheduler, res, gt);
+        accumulate_stats(tass, res, gt);
       }
       auto cur_pts = pts.index_select(1, current_rows);
       auto cur_logits = logits.index_select(1, current_rows);

@@ -7,6 +7,7 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <array>
 #include <functional>
 #include <map>
 #include <string>
@@ -68,12 +69,24 @@ PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets
 /// and what the phase asks for (temporal mask in finetuning, K forecast steps, the extra planning step).
 SparseWorldInputs train_step_inputs(const SampleBatch& batch, const torch::Tensor& stamps, const TrainPhase& phase);
 
-/// All terms for one forward output. `stamps` (N,) int64 are the stamps the forward used; `scheduler`
-/// (may be null) receives the TASS statistics of init points + the first phase.stats_decoder_layers layers;
+/// The matchings whose TASS statistics (spec 7.1) one step contributes, kept on the device until apply(). The
+/// trainer applies them once the step's update is queued: copying each to the host inside the loss made the host
+/// wait for the device once per sample and matched layer (14 times per pretraining step at batch 2).
+struct TassMatches {
+  std::vector<std::array<torch::Tensor, 3>> items;  ///< (pred_to_gt, gt_labels, gt_stamps) per sample and layer
+  /// The matching of all N queries (query-major) of every sample of `r` against the batch's stacked GT.
+  void add(const PointSetLossResult& r, const BatchGt& gt);
+  /// scheduler.accumulate(...) for every item, in the order added (the statistics an immediate update gives), then
+  /// clears the list.
+  void apply(TemporalScheduler& scheduler);
+};
+
+/// All terms for one forward output. `stamps` (N,) int64 are the stamps the forward used; `tass` (may be null)
+/// collects the matchings of init points + the first phase.stats_decoder_layers layers for the TASS statistics;
 /// `norm` (may be null: one process) makes the averages global over data-parallel ranks.
 LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& batch, const BatchGt& gt,
                             const torch::Tensor& stamps, const TrainPhase& phase, const ModelConfig& model,
-                            const PointSetLossOptions& loss_opts, double traj_weight,
-                            TemporalScheduler* scheduler, const GlobalNormalizer* norm = nullptr);
+                            const PointSetLossOptions& loss_opts, double traj_weight, TassMatches* tass,
+                            const GlobalNormalizer* norm = nullptr);
 
 }  // namespace sw

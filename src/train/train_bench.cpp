@@ -180,10 +180,11 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
         SampleBatch batch = model_inputs_to(host, dev);
         const SparseWorldInputs in = train_step_inputs(batch, stamps, phase);
         LossTerms loss;
+        TassMatches tass;
         {
           compat::CudaAutocast ac(var.bf16 && dev.is_cuda(), at::kBFloat16);
           SparseWorldOutput out = model->forward(in);
-          loss = sparse_world_loss(out, batch, gt, stamps, phase, m, loss_opts, cfg.train.loss.traj_weight, &sched);
+          loss = sparse_world_loss(out, batch, gt, stamps, phase, m, loss_opts, cfg.train.loss.traj_weight, &tass);
         }
         // as the trainer: the total is read before backward (a non-finite loss skips the step), the terms
         // once after the update has been queued
@@ -194,6 +195,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
           if (v.defined()) pending.emplace_back(k, v.detach());
         if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, var.optim);
         optimizer.step();
+        tass.apply(sched);
         std::map<std::string, double> terms;
         add_loss_terms(pending, 1.0, terms);
         sync(dev);

@@ -311,6 +311,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       // the loss terms are read once, after the optimiser step has been queued: reading them right after
       // backward() would make the host wait for the device before it queues the clipping and the update
       std::vector<std::pair<std::string, torch::Tensor>> pending_terms;
+      TassMatches tass;  // this step's matchings for the TASS statistics, applied after the update is queued
       bool finite = true;
       for (int64_t a = 0; a < cfg.train.grad_accum; ++a) {
         std::optional<SampleBatch> next = loader.next();
@@ -324,7 +325,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         {
           compat::CudaAutocast autocast(cfg.train.precision == "bf16", at::kBFloat16);
           SparseWorldOutput out = model->forward(in);
-          loss = sparse_world_loss(out, batch, gt, stamps, phase, cfg.model, loss_opts, cfg.train.loss.traj_weight, &sched,
+          loss = sparse_world_loss(out, batch, gt, stamps, phase, cfg.model, loss_opts, cfg.train.loss.traj_weight, &tass,
                                    &normalizer);
         }
         const double total = loss.total.item<double>();
@@ -343,6 +344,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         finite = bad[0] == 0.0;
       }
       if (!finite) {
+        tass.apply(sched);  // the statistics count every forward pass, as before a skip
         ++result.skipped_steps;
         ++bad_in_row;
         spdlog::warn("train: non-finite loss at epoch {} iteration {}: step skipped ({} in a row)", epoch, it, bad_in_row);
@@ -354,6 +356,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       allreduce_gradients(*collective, *model);
       if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, optim_impl);
       optimizer.step();
+      tass.apply(sched);
       add_loss_terms(pending_terms, static_cast<double>(cfg.train.grad_accum), step_terms);
       ++global_step;
       ++steps_this_run;
