@@ -16,7 +16,7 @@
 #           per-kernel and per-operator tables in $OUT/profile_train
 #   profile_infer: bench --mode infer --profile, SW_PROFILE_INFER_VARIANT (fast/streaming,fast/streaming+graph)
 #   SW_BENCH_MODES may name infer-novox: the inference benchmark without the 7 voxelisations (network only),
-#   and train-b2: the training benchmark at batch 2 (fast/fp32, fast/bf16, fast/bf16/brute-nn)
+#   and train-b2: the training benchmark at batch 2 (fast/fp32, fast/bf16, fast/bf16/brute-nn, fast/bf16/per-tensor-adamw)
 #   loader: a synthetic world at the paper's camera size (1600x900) + bench --mode loader with one worker per core
 # --deadline: stop starting new steps after this many seconds (the device tool's per-call limit is 600 s).
 set -uo pipefail
@@ -82,7 +82,7 @@ if has bench && [ -x "$B/sparseworld" ]; then
     if [ "$(left)" -lt 60 ]; then echo "bench $mode: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     extra=""; [ $mode = train ] && extra="--steps 8 --model-warmup 2"
     bmode=$mode; [ $mode = infer-novox ] && { bmode=infer; extra="--no-voxelize"; }
-    [ $mode = train-b2 ] && { bmode=train; extra="--batch 2 --variants fast/fp32,fast/bf16,fast/bf16/brute-nn --steps 4 --model-warmup 1"; }
+    [ $mode = train-b2 ] && { bmode=train; extra="--batch 2 --variants fast/fp32,fast/bf16,fast/bf16/brute-nn,fast/bf16/per-tensor-adamw --steps 4 --model-warmup 1"; }
     timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode $bmode --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
       --device cuda $extra > "$OUT/bench_$mode.json" 2> "$OUT/bench_$mode.txt"
     echo "bench $mode: rc=$?" | tee -a "$OUT/summary.txt"
