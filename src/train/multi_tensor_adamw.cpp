@@ -117,8 +117,7 @@ torch::Tensor clip_grad_norm(const std::vector<torch::Tensor>& params, double ma
     if (p.grad().defined()) grads.push_back(p.grad());
   if (grads.empty()) return torch::zeros({});
   if (!resolve(impl, grads.front())) {
-    return torch::scalar_tensor(torch::nn::utils::clip_grad_norm_(params, max_norm),
-                                grads.front().options().dtype(torch::kDouble));
+    return torch::scalar_tensor(torch::nn::utils::clip_grad_norm_(params, max_norm), torch::kDouble);
   }
   torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor> norms = at::_foreach_norm(grads, 2);
@@ -130,16 +129,6 @@ torch::Tensor clip_grad_norm(const std::vector<torch::Tensor>& params, double ma
   for (auto& g : grads) g.mul_(coef);
 #endif
   return total;
-}
-
-ParamCount count_params(const std::vector<torch::Tensor>& params) {
-  ParamCount c;
-  for (const auto& p : params) {
-    if (!p.requires_grad()) continue;
-    ++c.tensors;
-    c.elements += p.numel();
-  }
-  return c;
 }
 
 }  // namespace sw

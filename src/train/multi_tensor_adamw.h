@@ -45,14 +45,9 @@ class MultiTensorAdamW : public torch::optim::AdamW {
 
 /// Scale all gradients so that their global L2 norm is at most `max_norm` (torch::nn::utils::clip_grad_norm_
 /// semantics: coefficient min(1, max_norm / (norm + 1e-6)), parameters without a gradient ignored). Returns the
-/// norm before clipping as a 0-dim tensor on the gradients' device; nothing waits for the device. `impl` as above.
+/// norm before clipping as a 0-dim tensor: multi-tensor, on the gradients' device (nothing waits for the device);
+/// per-tensor, on the CPU (LibTorch's loop has read it back already). `impl` as above.
 torch::Tensor clip_grad_norm(const std::vector<torch::Tensor>& params, double max_norm,
                              OptimizerImpl impl = OptimizerImpl::kAuto);
-
-/// Number of trainable parameter tensors and elements of `params` (for the log and the benchmark).
-struct ParamCount {
-  int64_t tensors = 0, elements = 0;
-};
-ParamCount count_params(const std::vector<torch::Tensor>& params);
 
 }  // namespace sw

@@ -1,6 +1,7 @@
 #include "train/param_groups.h"
 
 #include <map>
+#include <numeric>
 #include <sstream>
 #include <utility>
 
@@ -66,6 +67,14 @@ void set_group_lrs(torch::optim::Optimizer& opt, const ParamGroups& groups, doub
            groups.lr_mult.size());
   for (size_t i = 0; i < pg.size(); ++i)
     static_cast<torch::optim::AdamWOptions&>(pg[i].options()).lr(lr * groups.lr_mult[i]);
+}
+
+int64_t ParamGroups::total_tensors() const {
+  return std::accumulate(num_tensors.begin(), num_tensors.end(), int64_t{0});
+}
+
+int64_t ParamGroups::total_elements() const {
+  return std::accumulate(num_elements.begin(), num_elements.end(), int64_t{0});
 }
 
 }  // namespace sw

@@ -21,6 +21,8 @@ struct ParamGroups {
   std::vector<int64_t> num_tensors;        ///< per group
   std::vector<int64_t> num_elements;       ///< per group
   std::string summary() const;             ///< one line per group, for the log
+  int64_t total_tensors() const;           ///< over all groups
+  int64_t total_elements() const;          ///< over all groups
 };
 
 /// Build the groups for AdamW(lr, weight_decay) from the parsed `train.lr_mult` / `train.decay_mult` rules. A rule

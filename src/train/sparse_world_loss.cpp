@@ -76,11 +76,6 @@ std::vector<PointSetSample> make_sets(const torch::Tensor& points_m, const torch
   return sets;
 }
 
-/// TASS statistics (spec 7.1) from a matching of all N queries (query-major, R points each) to the stacked GT.
-void accumulate_stats(TassMatches* tass, const PointSetLossResult& r, const BatchGt& gt) {
-  if (tass) tass->add(r, gt);
-}
-
 }  // namespace
 
 void TassMatches::add(const PointSetLossResult& r, const BatchGt& gt) {
@@ -92,7 +87,15 @@ void TassMatches::add(const PointSetLossResult& r, const BatchGt& gt) {
 }
 
 void TassMatches::apply(TemporalScheduler& scheduler) {
-  for (const auto& m : items) scheduler.accumulate(m[0].cpu(), m[1].cpu(), m[2].cpu());
+  // a sample's stacked GT (labels, stamps) appears once per matched layer: copy each tensor to the host once
+  std::vector<std::pair<torch::Tensor, torch::Tensor>> host;  // (device tensor, its CPU copy)
+  auto cpu = [&](const torch::Tensor& t) {
+    for (const auto& h : host)
+      if (h.first.is_same(t)) return h.second;
+    host.emplace_back(t, t.cpu());
+    return host.back().second;
+  };
+  for (const auto& m : items) scheduler.accumulate(m[0].cpu(), cpu(m[1]), cpu(m[2]));
   items.clear();
 }
 
@@ -152,7 +155,7 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
   {
     auto res = point_set_loss_global(make_sets(denormalize_points(out.init_points, r), {}, stacked), loss_opts, gn);
     L.terms["init.loss_pts"] = res.loss_pts;
-    accumulate_stats(tass, res, gt);
+    if (tass) tass->add(res, gt);
   }
 
   const int64_t layers = static_cast<int64_t>(out.layer_points.size());
@@ -164,13 +167,12 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
       auto res = point_set_loss_global(make_sets(pts, logits, stacked), loss_opts, gn);
       L.terms["d" + std::to_string(l) + ".loss_cls"] = res.loss_cls;
       L.terms["d" + std::to_string(l) + ".loss_pts"] = res.loss_pts;
-      if (l < phase.stats_decoder_layers) accumulate_stats(tass, res, gt);
+      if (tass && l < phase.stats_decoder_layers) tass->add(res, gt);
     } else {
-      if (l < phase.stats_decoder_layers) {
+      if (tass && l < phase.stats_decoder_layers) {
         // [QUIRK] the layer-0 stacked loss is computed for the statistics only (its value is overwritten)
         torch::NoGradGuard ng;
-        auto res = point_set_loss(make_sets(pts.detach(), logits.detach(), stacked), loss_opts);
-        accumulate_stats(tass, res, gt);
+        tass->add(point_set_loss(make_sets(pts.detach(), logits.detach(), stacked), loss_opts), gt);
       }
       auto cur_pts = pts.index_select(1, current_rows);
       auto cur_logits = logits.index_select(1, current_rows);

@@ -17,6 +17,7 @@
 #include "train/bench_common.h"
 #include "train/model_bench.h"
 #include "train/multi_tensor_adamw.h"
+#include "train/param_groups.h"
 #include "train/sparse_world_loss.h"
 #include "train/tass.h"
 
@@ -167,8 +168,12 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       std::vector<torch::Tensor> params;
       for (auto& p : model->parameters())
         if (p.requires_grad()) params.push_back(p);
-      MultiTensorAdamW optimizer(params, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay),
-                                 var.optim);
+      // the trainer's optimiser: its parameter groups (train.lr_mult / decay_mult) and AdamW implementation
+      const ParamGroups groups =
+          make_param_groups(*model, parse_mult_rules(cfg.train.lr_mult, "train.lr_mult"),
+                            parse_mult_rules(cfg.train.decay_mult, "train.decay_mult"), cfg.train.lr, cfg.train.weight_decay);
+      MultiTensorAdamW optimizer(groups.groups,
+                                 torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay), var.optim);
       TemporalScheduler sched(cfg.train.scheduling, caps, cfg.train.tass_distributed, {}, torch::kCPU);
       std::vector<int64_t> stamps_vec = sched.assign();
       double last_loss = 0;
@@ -210,9 +215,8 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       r.channels_last = var.channels_last;
       r.caching_cpu_allocator = var.caching;
       r.optimizer = optimizer.multi_tensor() ? "multi-tensor" : "per-tensor";
-      const ParamCount pc = count_params(params);
-      rep.param_tensors = pc.tensors;
-      rep.param_elements = pc.elements;
+      rep.param_tensors = groups.total_tensors();
+      rep.param_elements = groups.total_elements();
       set_timing(r, ms, o.batch, dev);
       spdlog::info("bench train {}: {:.1f} ms per step, {:.2f} samples/s, loss {:.3f}, peak {:.0f} MB", r.name,
                    r.mean_ms, r.fps, last_loss, r.peak_mem_mb);

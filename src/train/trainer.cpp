@@ -165,11 +165,9 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   const OptimizerImpl optim_impl = parse_optimizer_impl(cfg.train.optimizer_impl, "train.optimizer_impl");
   MultiTensorAdamW optimizer(groups.groups, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay),
                              optim_impl);
-  if (main_rank) {
-    const ParamCount pc = count_params(params);
-    spdlog::info("optimizer: AdamW over {} trainable tensors ({:.2f} M values), {} step", pc.tensors,
-                 static_cast<double>(pc.elements) / 1e6, optimizer.multi_tensor() ? "multi-tensor" : "per-tensor");
-  }
+  if (main_rank)
+    spdlog::info("optimizer: AdamW over {} trainable tensors ({:.2f} M values), {} step", groups.total_tensors(),
+                 static_cast<double>(groups.total_elements()) / 1e6, optimizer.multi_tensor() ? "multi-tensor" : "per-tensor");
   std::vector<int64_t> caps{cfg.model.num_query};
   for (auto k : cfg.model.num_fu_query) caps.push_back(k);
   TemporalScheduler::AllReduceFn reduce;
