@@ -108,6 +108,7 @@ double profiler_event_us(const KinetoEvent& e) {
 }  // namespace sw::compat
 
 #include <ATen/core/Tensor.h>
+#include <ATen/ops/_foreach_mul.h>
 
 #include <sstream>
 #include <string>
@@ -128,6 +129,16 @@ typename StateMap::key_type optimizer_state_key(const StateMap&, const at::Tenso
   } else {
     return static_cast<Key>(p.unsafeGetTensorImpl());
   }
+}
+
+/// tensors[i] *= factor for a 0-dim tensor `factor` on their device: 2.1 added the list-times-tensor overload (one
+/// fused launch per list, no host round trip); before it, one multiplication per tensor (the same values).
+inline void foreach_mul_(at::TensorList tensors, const at::Tensor& factor) {
+#if SW_TORCH_VERSION_AT_LEAST(2, 1)
+  at::_foreach_mul_(tensors, factor);
+#else
+  for (const auto& t : tensors) t.mul_(factor);
+#endif
 }
 
 }  // namespace sw::compat

@@ -123,11 +123,7 @@ torch::Tensor clip_grad_norm(const std::vector<torch::Tensor>& params, double ma
   const std::vector<torch::Tensor> norms = at::_foreach_norm(grads, 2);
   const torch::Tensor total = norms.size() == 1 ? norms[0] : torch::stack(norms).norm(2);
   const torch::Tensor coef = torch::clamp_max(max_norm / (total + 1e-6), 1.0);
-#if SW_TORCH_VERSION_AT_LEAST(2, 1)
-  at::_foreach_mul_(grads, coef);  // one fused launch per list, no host round trip
-#else
-  for (auto& g : grads) g.mul_(coef);
-#endif
+  compat::foreach_mul_(grads, coef);
   return total;
 }
 
