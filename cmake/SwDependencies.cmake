@@ -111,13 +111,14 @@ endif()
 # configure time that the calls the module makes compile against this LibTorch; without it the module reports
 # that it is not compiled in instead of breaking the build.
 include(CheckCXXSourceCompiles)
-set(CMAKE_REQUIRED_INCLUDES ${TORCH_INCLUDE_DIRS})
+set(CMAKE_REQUIRED_INCLUDES ${TORCH_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/src)
 set(CMAKE_REQUIRED_FLAGS "-std=c++17 ${TORCH_CXX_FLAGS}")
 set(_sw_try_type "${CMAKE_TRY_COMPILE_TARGET_TYPE}")
 set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 check_cxx_source_compiles([=[
 #include <set>
 #include <torch/csrc/autograd/profiler_kineto.h>
+#include "core/torch_compat.h"
 namespace prof = torch::autograd::profiler;
 int probe() {
   std::set<prof::ActivityType> a{prof::ActivityType::CPU, prof::ActivityType::CUDA};
@@ -127,7 +128,7 @@ int probe() {
   std::unique_ptr<prof::ProfilerResult> r = prof::disableProfiler();
   double us = 0;
   for (const auto& e : r->events())
-    us += static_cast<double>(e.durationUs()) + (e.deviceType() == c10::DeviceType::CPU) + e.name().size();
+    us += sw::compat::profiler_event_us(e) + (e.deviceType() == c10::DeviceType::CPU) + e.name().size();
   r->save("trace.json");
   return static_cast<int>(us);
 }

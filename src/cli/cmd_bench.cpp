@@ -43,6 +43,8 @@ void add_loader_options(CLI::App& app, BenchArgs& a) {
                "[loader] let every worker thread open OpenMP teams of all cores (the loader before session 6; comparison)");
   app.add_flag("--scalar-resize", a.loader.scalar_resize,
                "[loader] run the loader on the scalar resize passes (the loader before session 8; comparison)");
+  app.add_flag("--reference-gt", a.loader.reference_gt,
+               "[loader] build the GT point sets with the tensor implementation (the loader before session 11; comparison)");
   app.add_option("--extrapolate-cores", a.loader.extrapolate_cores, "[loader] cores of the host to extrapolate to")
       ->capture_default_str()->check(CLI::Range(1, 4096));
 }

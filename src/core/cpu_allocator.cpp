@@ -31,10 +31,8 @@ class CachingCpuAllocator final : public c10::Allocator {
 
   c10::DataPtr allocate(size_t n) SW_ALLOCATOR_ALLOCATE_CONST override {
     if (n < min_block_ || !enabled_.load(std::memory_order_relaxed)) {
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        ++stats_.small_allocs;
-      }
+      // no lock on this path: every small tensor of every loader worker passes here
+      small_allocs_.fetch_add(1, std::memory_order_relaxed);
       return fallback_->allocate(n);
     }
     const size_t size = (n + kGranule - 1) / kGranule * kGranule;
@@ -69,7 +67,9 @@ class CachingCpuAllocator final : public c10::Allocator {
 
   CpuAllocatorStats stats() const {
     std::lock_guard<std::mutex> lock(mu_);
-    return stats_;
+    CpuAllocatorStats s = stats_;
+    s.small_allocs = small_allocs_.load(std::memory_order_relaxed);
+    return s;
   }
 
   void cpu_release() const {
@@ -134,7 +134,8 @@ class CachingCpuAllocator final : public c10::Allocator {
   mutable std::mutex mu_;
   mutable std::map<size_t, std::vector<void*>> free_;
   mutable std::unordered_map<void*, size_t> in_use_;
-  mutable CpuAllocatorStats stats_;
+  mutable CpuAllocatorStats stats_;  // small_allocs lives in small_allocs_
+  mutable std::atomic<uint64_t> small_allocs_{0};
 };
 
 CachingCpuAllocator* CachingCpuAllocator::instance_ = nullptr;

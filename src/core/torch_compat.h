@@ -17,6 +17,9 @@ inline const char* torch_version() { return TORCH_VERSION; }
 #include <ATen/core/Generator.h>
 #include <ATen/CPUGeneratorImpl.h>
 
+#include <type_traits>
+#include <utility>
+
 namespace sw::compat {
 
 /// bf16/fp16 autocast for CUDA regions (RAII). 1.13 and 2.x spell the switches differently.
@@ -98,11 +101,22 @@ inline void set_cpu_rng_state(const at::Tensor& state) {
 
 namespace sw::compat {
 
+namespace detail {
+template <class E, class = void>
+struct HasDurationNs : std::false_type {};
+template <class E>
+struct HasDurationNs<E, std::void_t<decltype(std::declval<const E&>().durationNs())>> : std::true_type {};
+}  // namespace detail
+
 /// Duration in microseconds of a LibTorch profiler event (torch::autograd::profiler::KinetoEvent; a template so
-/// that this header does not pull in the profiler). 1.13 and 2.x both have durationUs(); 2.x also durationNs().
+/// that this header does not pull in the profiler). 1.13 has durationUs() only; 2.x has durationNs() and dropped
+/// durationUs(): detected from the type, not from a version number.
 template <class KinetoEvent>
 double profiler_event_us(const KinetoEvent& e) {
-  return static_cast<double>(e.durationUs());
+  if constexpr (detail::HasDurationNs<KinetoEvent>::value)
+    return static_cast<double>(e.durationNs()) / 1e3;
+  else
+    return static_cast<double>(e.durationUs());
 }
 
 }  // namespace sw::compat

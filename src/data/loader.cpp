@@ -114,7 +114,7 @@ std::optional<SampleBatch> DataLoader::load_batch(size_t b, std::exception_ptr& 
     }
     if (samples.empty()) return std::nullopt;
     SampleBatch batch = collate(samples);
-    if (o_.build_gt_points && batch.occ.defined()) attach_gt_points(batch);
+    if (o_.build_gt_points && batch.occ.defined()) attach_gt_points(batch, o_.reference_gt_points);
     if (o_.pin_memory) batch = pin_batch(std::move(batch), o_.pin_device);
     return batch;
   } catch (...) {

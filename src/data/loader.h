@@ -26,6 +26,7 @@ struct LoaderOptions {
   bool drop_last = false;
   bool skip_corrupt = true;  ///< data.on_corrupt_image == "skip": drop a sample whose load throws DataError
   bool build_gt_points = false;  ///< workers also build the losses' GT point sets (attach_gt_points) when occ is loaded
+  bool reference_gt_points = false;  ///< ... with the tensor implementation (benchmark baseline; same values)
   bool pin_memory = false;       ///< workers page-lock every batch (pin_batch) for asynchronous copies to a CUDA device
   int pin_device = 0;            ///< the CUDA device the batches go to (its context does the pinning)
   bool single_threaded_workers = true;  ///< worker threads run LibTorch ops on one thread each (no OpenMP team per

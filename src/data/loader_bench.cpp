@@ -110,6 +110,27 @@ std::pair<double, double> time_resize(const std::vector<std::string>& paths, con
   return {1e3 * t[0] / n, 1e3 * t[1] / n};
 }
 
+/// ms for the GT point sets of `s` (attach_gt_points on a batch of one), the tensor implementation vs the loader's,
+/// alternating `reps` times; and ms to read its F+1 labels.npz (semantics only, as the dataset reads them).
+std::tuple<double, double, double> time_gt(OccDataset& ds, const LoadedSample& s, int reps) {
+  SampleBatch b = collate({s});
+  double t[2] = {0, 0};
+  for (int r = 0; r < reps; ++r)
+    for (int v = 0; v < 2; ++v) {
+      const auto t0 = std::chrono::steady_clock::now();
+      attach_gt_points(b, /*reference=*/v == 0);
+      t[v] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+  const TemporalSample ts = build_temporal_sample(ds.tables(), ds.sample_index(0), ds.options().temporal);
+  std::vector<std::string> tokens = {ts.token};
+  tokens.insert(tokens.end(), ts.future_tokens.begin(), ts.future_tokens.end());
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int r = 0; r < reps; ++r)
+    for (const auto& tok : tokens) read_occ3d_labels(occ_path(ds.options().occ_root, ts.scene, tok), /*with_masks=*/false);
+  const double read = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return {1e3 * t[0] / reps, 1e3 * t[1] / reps, 1e3 * read / reps};
+}
+
 }  // namespace
 
 LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions& temporal,
@@ -143,10 +164,12 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
     ds->options().load_occ = r.gt;
   }
   set_vector_resize_enabled(!o.scalar_resize);
+  r.reference_gt = o.reference_gt;
   r.vector_resize = vector_resize_active();
   // warm-up (untimed, calling thread): page cache, allocator, first-touch
   std::vector<std::string> first_paths;
   ImageAug first_aug;
+  LoadedSample first_sample;
   for (int i = 0; i < std::max(1, o.warmup); ++i) {
     LoadedSample s = ds->get(static_cast<size_t>(i) % ds->size(), o.seed + static_cast<uint64_t>(i));
     if (i == 0) {
@@ -156,6 +179,7 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
       r.src_h = first.height;
       first_paths = s.image_paths;
       first_aug = s.aug;
+      first_sample = s;
     }
   }
   // timed: whole epochs over at most `samples` samples (evenly spaced), so that no prefetched work is left
@@ -174,6 +198,7 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
   lo.skip_corrupt = false;
   r.gt_points = lo.build_gt_points = r.train && r.gt;  // what the trainer's loader does
   r.pinned = lo.pin_memory = r.train && can_pin_memory();
+  lo.reference_gt_points = o.reference_gt;
   r.single_threaded_workers = lo.single_threaded_workers = o.single_threaded_workers;
   DataLoader loader(ds, lo);
   const int64_t epochs = (o.samples + static_cast<int64_t>(ds->size()) - 1) / static_cast<int64_t>(ds->size());
@@ -195,6 +220,7 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
         time_photometric(cfg, o.seed, static_cast<int>(std::max<int64_t>(r.images_per_sample, 6)));
   std::tie(r.resize_ms_scalar, r.resize_ms_vector) = time_resize(first_paths, first_aug, 2);
   set_vector_resize_enabled(true);
+  if (r.gt) std::tie(r.gt_points_ms_reference, r.gt_points_ms, r.occ_read_ms) = time_gt(*ds, first_sample, 3);
   return r;
 }
 
@@ -232,6 +258,12 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
   add("vector_resize", r.vector_resize ? "true" : "false");
   add("decode_resize_ms_per_image_scalar", n(r.resize_ms_scalar));
   add("decode_resize_ms_per_image_vector", n(r.resize_ms_vector));
+  if (r.gt) {
+    add("reference_gt_points", r.reference_gt ? "true" : "false");
+    add("gt_points_ms_per_sample_reference", n(r.gt_points_ms_reference));
+    add("gt_points_ms_per_sample", n(r.gt_points_ms));
+    add("occ_read_ms_per_sample", n(r.occ_read_ms));
+  }
   add("extrapolated_cores", std::to_string(r.extrapolate_cores));
   add("extrapolated_samples_per_second", n(r.extrapolated_samples_per_second), true);
   return o + "}";

@@ -25,6 +25,7 @@ struct LoaderBenchOptions {
   int extrapolate_cores = 16;
   bool single_threaded_workers = true;  ///< LoaderOptions::single_threaded_workers (false: each worker may open OpenMP teams)
   bool scalar_resize = false;  ///< run the whole loader on the scalar resize passes (set_vector_resize_enabled(false))
+  bool reference_gt = false;   ///< the workers build the GT point sets with the tensor implementation (sw::reference)
 };
 
 struct MachineInfo {
@@ -58,6 +59,10 @@ struct LoaderBenchResult {
   /// scalar passes vs the vector passes (same run, same bytes; equal when this CPU has no AVX2)
   double resize_ms_scalar = 0, resize_ms_vector = 0;
   bool vector_resize = false;  ///< the timed epochs ran the vector passes
+  /// with GT: ms to build the first sample's GT point sets (attach_gt_points: F+1 single-frame sets + the filtered
+  /// stacked GT), the tensor implementation vs the loader's (same run, same grids), and ms to read its F+1 labels.npz
+  double gt_points_ms_reference = 0, gt_points_ms = 0, occ_read_ms = 0;
+  bool reference_gt = false;  ///< the timed epochs built the GT point sets with the tensor implementation
 };
 
 /// Run the benchmark on the dataset of `cfg` (data.dataroot / data.version, through the index cache).

@@ -1,9 +1,126 @@
 // Occupancy GT point sets (see occ_gt.h).
 #include "data/occ_gt.h"
 
+#include <array>
+#include <cstring>
+
 #include "core/error.h"
 
 namespace sw {
+
+namespace {
+
+void check_grid(const torch::Tensor& semantics, const char* who) {
+  SW_CHECK(semantics.dim() == 3 && semantics.size(0) == kOccX && semantics.size(1) == kOccY &&
+               semantics.size(2) == kOccZ && semantics.scalar_type() == torch::kUInt8,
+           who, ": expected a (200, 200, 16) uint8 grid, got ", semantics.sizes(), " ", semantics.dtype());
+}
+
+void check_stack(const torch::Tensor& occ, const torch::Tensor& fut2cur, const char* who) {
+  SW_CHECK(occ.dim() == 4 && occ.size(1) == kOccX && occ.size(2) == kOccY && occ.size(3) == kOccZ &&
+               occ.scalar_type() == torch::kUInt8,
+           who, ": occ must be (F+1, 200, 200, 16) uint8, got ", occ.sizes());
+  const int64_t F = occ.size(0) - 1;
+  SW_CHECK(fut2cur.dim() == 3 && fut2cur.size(0) == F && fut2cur.size(1) == 4 && fut2cur.size(2) == 4, who,
+           ": fut2cur must be (", F, ", 4, 4), got ", fut2cur.sizes());
+}
+
+/// Voxel-centre coordinates of the 200 x 200 x 16 grid, computed once with the tensor operations of the reference
+/// ((i + 0.5) * 0.4 + lo, each step rounded to float32), so that the table lookups below give the same bits.
+struct OccCentres {
+  std::array<float, kOccX> x;
+  std::array<float, kOccY> y;
+  std::array<float, kOccZ> z;
+};
+
+const OccCentres& occ_centres() {
+  static const OccCentres c = [] {
+    OccCentres r;
+    auto fill = [](float* dst, int64_t n, float lo) {
+      torch::Tensor v = (torch::arange(n, torch::kLong).to(torch::kFloat) + 0.5f) * 0.4f + torch::tensor({lo});
+      std::memcpy(dst, v.data_ptr<float>(), sizeof(float) * static_cast<size_t>(n));
+    };
+    fill(r.x.data(), kOccX, -40.f);
+    fill(r.y.data(), kOccY, -40.f);
+    fill(r.z.data(), kOccZ, -1.f);
+    return r;
+  }();
+  return c;
+}
+
+constexpr uint64_t kFreeWord = 0x0101010101010101ULL * kOccFree;  // eight free voxels
+
+bool all_free(const uint8_t* p) {
+  uint64_t w;
+  std::memcpy(&w, p, sizeof w);
+  return w == kFreeWord;
+}
+
+/// The stacked GT of precomputed single-frame sets with a per-voxel stamp mask of type Mask (one bit per frame).
+template <class Mask>
+OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor& fut2cur, bool temporal_filter) {
+  const int64_t S = static_cast<int64_t>(frames.size()), F = S - 1;
+  constexpr int64_t nvox = int64_t(kStackX) * kStackY * kStackZ;
+  static_assert(nvox % 8 == 0, "the free-word scan reads eight voxels at a time");
+  std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
+  std::vector<Mask> stamp(static_cast<size_t>(nvox), Mask{0});
+  const torch::Tensor lo = torch::tensor({-80.f, -60.f, -3.f});
+  const torch::Tensor f2c = fut2cur.to(torch::kFloat).contiguous();
+
+  std::vector<int64_t> order = {0};
+  for (int64_t t = F; t >= 1; --t) order.push_back(t);
+  for (int64_t t : order) {
+    const OccPoints& p = frames[static_cast<size_t>(t)];
+    torch::Tensor q = p.points;
+    if (t > 0) {
+      torch::Tensor T = f2c[t - 1];
+      q = torch::matmul(q, T.slice(0, 0, 3).slice(1, 0, 3).t()) + T.slice(0, 0, 3).select(1, 3);
+    }
+    // torch '//' (floor division) in float32, as the reference
+    const torch::Tensor idx = torch::div(q - lo, 0.4, "floor").to(torch::kLong).contiguous();
+    const torch::Tensor lab = p.labels.to(torch::kLong).contiguous();
+    const int64_t* ip = idx.data_ptr<int64_t>();
+    const int64_t* lp = lab.data_ptr<int64_t>();
+    const Mask bit = static_cast<Mask>(Mask{1} << t);
+    for (int64_t n = 0, N = idx.size(0); n < N; ++n) {
+      const int64_t a = ip[3 * n], b = ip[3 * n + 1], c = ip[3 * n + 2];
+      if (a < 0 || a >= kStackX || b < 0 || b >= kStackY || c < 0 || c >= kStackZ) continue;
+      const size_t lin = static_cast<size_t>((a * kStackY + b) * kStackZ + c);
+      stamp[lin] = static_cast<Mask>(stamp[lin] | bit);
+      sem[lin] = static_cast<uint8_t>(lp[n]);
+    }
+  }
+  std::vector<float> pts;
+  std::vector<int64_t> labels;
+  std::vector<uint8_t> stamps;
+  const uint8_t* sp = sem.data();
+  for (int64_t w = 0; w < nvox; w += 8) {
+    if (all_free(sp + w)) continue;
+    for (int64_t lin = w; lin < w + 8; ++lin) {
+      if (sp[lin] == kOccFree) continue;
+      const int64_t a = lin / (int64_t(kStackY) * kStackZ), b = (lin / kStackZ) % kStackY, c = lin % kStackZ;
+      const float x = (static_cast<float>(a) + 0.5f) * 0.4f - 80.f;
+      const float y = (static_cast<float>(b) + 0.5f) * 0.4f - 60.f;
+      const float z = (static_cast<float>(c) + 0.5f) * 0.4f - 3.f;
+      const Mask m = stamp[static_cast<size_t>(lin)];
+      if (temporal_filter) {
+        const bool s0 = m & 1u, s1 = S > 1 && (m & 2u), s2 = S > 2 && (m & 4u);
+        if (!(s0 || x > 40.f || (x > 35.f && s2) || (x > 30.f && s1))) continue;
+      }
+      pts.insert(pts.end(), {x, y, z});
+      labels.push_back(sp[lin]);
+      for (int64_t t = 0; t < S; ++t) stamps.push_back(static_cast<uint8_t>((m >> t) & 1u));
+    }
+  }
+  const int64_t N = static_cast<int64_t>(labels.size());
+  OccPoints out;
+  out.points = torch::from_blob(pts.data(), {N, 3}, torch::kFloat).clone();
+  out.labels = torch::from_blob(labels.data(), {N}, torch::kLong).clone();
+  out.stamps = torch::from_blob(stamps.data(), {N, S}, torch::kUInt8).clone();
+  return out;
+}
+
+}  // namespace
 
 torch::Tensor occ_to_tensor(const Occ3DLabels& l) {
   SW_CHECK(static_cast<int64_t>(l.semantics.size()) == kOccVoxels, "occ_to_tensor: ", l.semantics.size(),
@@ -12,9 +129,61 @@ torch::Tensor occ_to_tensor(const Occ3DLabels& l) {
 }
 
 OccPoints occ_points(const torch::Tensor& semantics) {
-  SW_CHECK(semantics.dim() == 3 && semantics.size(0) == kOccX && semantics.size(1) == kOccY &&
-               semantics.size(2) == kOccZ && semantics.scalar_type() == torch::kUInt8,
-           "occ_points: expected a (200, 200, 16) uint8 grid, got ", semantics.sizes(), " ", semantics.dtype());
+  check_grid(semantics, "occ_points");
+  const torch::Tensor sem = semantics.contiguous();
+  const uint8_t* s = sem.data_ptr<uint8_t>();
+  int64_t n = 0;
+  for (int64_t v = 0; v < kOccVoxels; ++v) n += s[v] != kOccFree;
+  OccPoints out;
+  out.points = torch::empty({n, 3}, torch::kFloat);
+  out.labels = torch::empty({n}, torch::kLong);
+  float* pp = out.points.data_ptr<float>();
+  int64_t* lp = out.labels.data_ptr<int64_t>();
+  const OccCentres& c = occ_centres();
+  static_assert(kOccZ == 16, "a column is two free words");
+  for (int i = 0; i < kOccX; ++i)
+    for (int j = 0; j < kOccY; ++j) {
+      const uint8_t* col = s + (int64_t(i) * kOccY + j) * kOccZ;
+      if (all_free(col) && all_free(col + 8)) continue;
+      for (int k = 0; k < kOccZ; ++k) {
+        if (col[k] == kOccFree) continue;
+        *pp++ = c.x[static_cast<size_t>(i)];
+        *pp++ = c.y[static_cast<size_t>(j)];
+        *pp++ = c.z[static_cast<size_t>(k)];
+        *lp++ = col[k];
+      }
+    }
+  return out;
+}
+
+OccPoints stacked_gt(const std::vector<OccPoints>& frames, const torch::Tensor& fut2cur, bool temporal_filter) {
+  const int64_t S = static_cast<int64_t>(frames.size());
+  SW_CHECK(S >= 1, "stacked_gt: no frames");
+  SW_CHECK(S <= 32, "stacked_gt: at most 32 frames (current + 31 future), got ", S);
+  SW_CHECK(fut2cur.dim() == 3 && fut2cur.size(0) == S - 1 && fut2cur.size(1) == 4 && fut2cur.size(2) == 4,
+           "stacked_gt: fut2cur must be (", S - 1, ", 4, 4), got ", fut2cur.sizes());
+  for (int64_t t = 0; t < S; ++t) {
+    const OccPoints& p = frames[static_cast<size_t>(t)];
+    SW_CHECK(p.points.defined() && p.points.dim() == 2 && p.points.size(1) == 3 &&
+                 p.points.scalar_type() == torch::kFloat && p.labels.defined() &&
+                 p.labels.numel() == p.points.size(0),
+             "stacked_gt: frame ", t, " is not a single-frame point set (occ_points)");
+  }
+  return S <= 8 ? stack_frames<uint8_t>(frames, fut2cur, temporal_filter)
+                : stack_frames<uint32_t>(frames, fut2cur, temporal_filter);
+}
+
+OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, bool temporal_filter) {
+  check_stack(occ, fut2cur, "stacked_gt");
+  std::vector<OccPoints> frames;
+  for (int64_t t = 0; t < occ.size(0); ++t) frames.push_back(occ_points(occ[t]));
+  return stacked_gt(frames, fut2cur, temporal_filter);
+}
+
+namespace reference {
+
+OccPoints occ_points(const torch::Tensor& semantics) {
+  check_grid(semantics, "reference::occ_points");
   torch::Tensor sem = semantics.contiguous();
   torch::Tensor nz = (sem != static_cast<int64_t>(kOccFree)).nonzero();  // (N, 3) int64, C order
   OccPoints out;
@@ -26,13 +195,8 @@ OccPoints occ_points(const torch::Tensor& semantics) {
 }
 
 OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, bool temporal_filter) {
-  SW_CHECK(occ.dim() == 4 && occ.size(1) == kOccX && occ.size(2) == kOccY && occ.size(3) == kOccZ &&
-               occ.scalar_type() == torch::kUInt8,
-           "stacked_gt: occ must be (F+1, 200, 200, 16) uint8, got ", occ.sizes());
-  const int64_t F = occ.size(0) - 1;
-  SW_CHECK(fut2cur.dim() == 3 && fut2cur.size(0) == F && fut2cur.size(1) == 4 && fut2cur.size(2) == 4,
-           "stacked_gt: fut2cur must be (", F, ", 4, 4), got ", fut2cur.sizes());
-  const int64_t S = F + 1;
+  check_stack(occ, fut2cur, "reference::stacked_gt");
+  const int64_t F = occ.size(0) - 1, S = F + 1;
   const int64_t nvox = int64_t(kStackX) * kStackY * kStackZ;
   std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
   std::vector<uint8_t> stamp(static_cast<size_t>(nvox * S), 0);
@@ -42,13 +206,12 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   std::vector<int64_t> order = {0};
   for (int64_t t = F; t >= 1; --t) order.push_back(t);
   for (int64_t t : order) {
-    OccPoints p = occ_points(occ[t]);
+    OccPoints p = reference::occ_points(occ[t]);
     torch::Tensor q = p.points;
     if (t > 0) {
       torch::Tensor T = f2c[t - 1];
       q = torch::matmul(q, T.slice(0, 0, 3).slice(1, 0, 3).t()) + T.slice(0, 0, 3).select(1, 3);
     }
-    // torch '//' (floor division) in float32, as the reference
     torch::Tensor idx = torch::div(q - lo, 0.4, "floor").to(torch::kLong).contiguous();
     torch::Tensor lab = p.labels.to(torch::kUInt8).contiguous();
     const int64_t* ip = idx.data_ptr<int64_t>();
@@ -61,7 +224,6 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
       sem[static_cast<size_t>(lin)] = lp[n];
     }
   }
-  std::vector<int64_t> keep;
   std::vector<float> pts;
   std::vector<int64_t> labels;
   std::vector<uint8_t> stamps;
@@ -87,5 +249,7 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   out.stamps = torch::from_blob(stamps.data(), {N, S}, torch::kUInt8).clone();
   return out;
 }
+
+}  // namespace reference
 
 }  // namespace sw

@@ -34,4 +34,15 @@ constexpr int kStackX = 400, kStackY = 300, kStackZ = 24;
 /// current ego frame, C order of (a, b, c).
 OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, bool temporal_filter = true);
 
+/// The same from the F+1 single-frame sets of occ_points (frames[t] for t = 0..F), which the loader builds anyway:
+/// each grid is scanned once. At most 32 frames.
+OccPoints stacked_gt(const std::vector<OccPoints>& frames, const torch::Tensor& fut2cur, bool temporal_filter = true);
+
+/// The first implementation, written with tensor operations (nonzero, index) and a byte per stamp: the oracle of
+/// the tests and the baseline of `bench --mode loader` (gt_points_ms_reference). Same results, bit for bit.
+namespace reference {
+OccPoints occ_points(const torch::Tensor& semantics);
+OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, bool temporal_filter = true);
+}  // namespace reference
+
 }  // namespace sw

@@ -44,7 +44,7 @@ SampleBatch collate(const std::vector<LoadedSample>& samples) {
   return b;
 }
 
-void attach_gt_points(SampleBatch& b) {
+void attach_gt_points(SampleBatch& b, bool reference) {
   SW_CHECK(b.occ.defined(), "attach_gt_points: the batch has no Occ3D grids (is data.occ_root right?)");
   SW_CHECK(b.fut2cur.defined() && b.fut2cur.size(0) == b.occ.size(0),
            "attach_gt_points: fut2cur must have one (F, 4, 4) block per sample of occ");
@@ -52,9 +52,16 @@ void attach_gt_points(SampleBatch& b) {
   b.gt_stacked.clear();
   b.gt_frames.clear();
   for (int64_t i = 0; i < B; ++i) {
-    b.gt_stacked.push_back(stacked_gt(b.occ[i], b.fut2cur[i], /*temporal_filter=*/true));
+    if (reference) {
+      b.gt_stacked.push_back(reference::stacked_gt(b.occ[i], b.fut2cur[i], /*temporal_filter=*/true));
+      std::vector<OccPoints> frames;
+      for (int64_t t = 0; t < F1; ++t) frames.push_back(reference::occ_points(b.occ[i][t]));
+      b.gt_frames.push_back(std::move(frames));
+      continue;
+    }
     std::vector<OccPoints> frames;
     for (int64_t t = 0; t < F1; ++t) frames.push_back(occ_points(b.occ[i][t]));
+    b.gt_stacked.push_back(stacked_gt(frames, b.fut2cur[i], /*temporal_filter=*/true));
     b.gt_frames.push_back(std::move(frames));
   }
 }

@@ -49,8 +49,9 @@ struct SampleBatch {
 SampleBatch collate(const std::vector<LoadedSample>& samples);
 
 /// Fills b.gt_stacked / b.gt_frames from b.occ and b.fut2cur (stacked_gt with the temporal filter, occ_points per
-/// frame: model-spec 6.2-6.3). Needs b.occ; throws sw::Error naming what is missing otherwise.
-void attach_gt_points(SampleBatch& b);
+/// frame: model-spec 6.2-6.3). Needs b.occ; throws sw::Error naming what is missing otherwise. `reference`: with
+/// the tensor implementation (occ_gt.h, sw::reference; same values, slower: benchmark baseline).
+void attach_gt_points(SampleBatch& b, bool reference = false);
 
 /// Whether pin_batch can page-lock memory here (a CUDA build with a visible device).
 bool can_pin_memory();

@@ -223,7 +223,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     const torch::Tensor logits = head->forward(net->forward(x));
     const torch::Tensor loss = torch::nn::functional::cross_entropy(
         logits, y, torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
-    optim.zero_grad();
+    optim.zero_grads();
     loss.backward();
     optim.step();
     const double l = loss.item<double>();

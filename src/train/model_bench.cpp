@@ -10,6 +10,7 @@
 #include <deque>
 #include <functional>
 #include <iomanip>
+#include <memory>
 #include <sstream>
 
 #include "core/cpu_allocator.h"
@@ -155,7 +156,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     // frame cache; full: on all 30), then one graph replay for the decoder, forecasting, the 7 voxelisations and
     // the trajectory, reading static feature buffers.
     std::vector<torch::Tensor> static_levels;
-    at::cuda::CUDAGraph graph;
+    std::unique_ptr<at::cuda::CUDAGraph> graph;  // made only when captured: its constructor needs a CUDA device
     std::vector<torch::Tensor> graph_out;
     auto backbone = [&]() {
       compat::CudaAutocast ac(var.bf16, at::kBFloat16);
@@ -179,21 +180,22 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
         head();
         head();
         sync(dev);
-        graph.capture_begin();
+        graph = std::make_unique<at::cuda::CUDAGraph>();
+        graph->capture_begin();
         try {
           graph_out = head();
         } catch (...) {
           try {  // end the (invalidated) capture, or every later allocation fails while the stream captures
-            graph.capture_end();
+            graph->capture_end();
           } catch (...) {
           }
           throw;
         }
-        graph.capture_end();
+        graph->capture_end();
         at::autocast::set_autocast_cache_enabled(true);
         step = [&]() {
           backbone();
-          graph.replay();
+          graph->replay();
           sync(dev);
         };
       } catch (const std::exception& e) {

@@ -7,6 +7,7 @@
 #include <ATen/ops/_foreach_mul.h>
 #include <ATen/ops/_foreach_norm.h>
 #include <ATen/ops/_foreach_sqrt.h>
+#include <ATen/ops/_foreach_zero.h>
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/torch.h>
 
@@ -37,11 +38,37 @@ OptimizerImpl parse_optimizer_impl(const std::string& value, const std::string& 
 
 MultiTensorAdamW::MultiTensorAdamW(std::vector<torch::optim::OptimizerParamGroup> groups,
                                    torch::optim::AdamWOptions defaults, OptimizerImpl impl)
-    : torch::optim::AdamW(std::move(groups), defaults), impl_(impl) {}
+    : torch::optim::AdamW(groups, defaults), impl_(impl) {
+  // LibTorch >= 2.1's add_param_group merges a group's options into the defaults field by field, replacing every
+  // field that equals AdamWOptions' own default (lr 1e-3, weight decay 1e-2, ...) by the optimiser's default: a
+  // group that asks for exactly wd 1e-2 would silently get `defaults`' decay. 1.13 keeps a group's options whole;
+  // so do we, on every version.
+  SW_CHECK(param_groups_.size() == groups.size(), "MultiTensorAdamW: ", groups.size(), " groups given, ",
+           param_groups_.size(), " built");
+  for (size_t i = 0; i < groups.size(); ++i)
+    if (groups[i].has_options()) param_groups_[i].set_options(groups[i].options().clone());
+}
 
 MultiTensorAdamW::MultiTensorAdamW(std::vector<torch::Tensor> params, torch::optim::AdamWOptions defaults,
                                    OptimizerImpl impl)
     : torch::optim::AdamW(std::move(params), defaults), impl_(impl) {}
+
+void MultiTensorAdamW::zero_grads() {
+  std::vector<torch::Tensor> grads;
+  for (auto& g : param_groups_)
+    for (auto& p : g.params())
+      if (p.grad().defined()) {
+        p.mutable_grad().detach_();  // as LibTorch 1.13's zero_grad: a gradient with history is cut loose
+        grads.push_back(p.grad());
+      }
+  if (grads.empty()) return;
+  torch::NoGradGuard no_grad;
+  if (multi_tensor()) {
+    at::_foreach_zero_(grads);
+    return;
+  }
+  for (auto& g : grads) g.zero_();
+}
 
 bool MultiTensorAdamW::multi_tensor() const {
   for (const auto& g : param_groups_)

@@ -35,6 +35,13 @@ class MultiTensorAdamW : public torch::optim::AdamW {
 
   torch::Tensor step(LossClosure closure = nullptr) override;
 
+  /// Zero every defined gradient in place (one multi-tensor call, or a loop over the tensors), keeping it defined.
+  /// This is LibTorch 1.13's zero_grad() on every version: LibTorch 2.x's zero_grad() defaults to set_to_none,
+  /// and a tensor whose gradient is undefined is skipped by step(), so a parameter that receives no gradient in
+  /// one step (an unused branch) would keep its weight instead of decaying and moving on its momentum as the
+  /// reference's PyTorch-1.x training does. A gradient with autograd history is detached first.
+  void zero_grads();
+
   /// Whether the next step() runs the multi-tensor path (auto: the first parameter is on CUDA).
   bool multi_tensor() const;
   OptimizerImpl impl() const { return impl_; }

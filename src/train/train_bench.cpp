@@ -180,7 +180,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       auto step = [&]() {
         if (phase.assign_every_iteration) stamps_vec = sched.assign();
         const torch::Tensor stamps = stamps_tensor(stamps_vec, dev);
-        optimizer.zero_grad();
+        optimizer.zero_grads();
         BatchGt gt = build_batch_gt(host, dev);
         SampleBatch batch = model_inputs_to(host, dev);
         const SparseWorldInputs in = train_step_inputs(batch, stamps, phase);

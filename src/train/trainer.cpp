@@ -304,7 +304,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       set_group_lrs(optimizer, groups, lr);
       if (phase.assign_every_iteration && it > start_iter) stamps_vec = sched.assign();
       const torch::Tensor stamps = stamps_tensor(stamps_vec, device);
-      optimizer.zero_grad();
+      optimizer.zero_grads();
       std::map<std::string, double> step_terms;
       // the loss terms are read once, after the optimiser step has been queued: reading them right after
       // backward() would make the host wait for the device before it queues the clipping and the update

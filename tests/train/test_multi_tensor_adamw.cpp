@@ -9,6 +9,7 @@
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <sstream>
 
 #include "core/error.h"
@@ -176,6 +177,60 @@ TEST(MultiTensorAdamW, AutoPicksThePerTensorLoopOnTheCpu) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("train.optimizer_impl"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("fused"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MultiTensorAdamW, AGroupKeepsItsOwnOptionsEvenWhereTheyEqualAdamWOptionsDefaults) {
+  // LibTorch >= 2.1 would replace the group's lr 1e-3 and wd 1e-2 (AdamWOptions' own defaults) by the optimiser's
+  // defaults (lr 0.1, wd 0.05); the group's values must stand on every version, and a group without options
+  // takes the optimiser's.
+  std::vector<torch::Tensor> p = make_params(5);
+  std::vector<optim::OptimizerParamGroup> g;
+  g.emplace_back(std::vector<torch::Tensor>{p[0], p[1]},
+                 std::make_unique<optim::AdamWOptions>(optim::AdamWOptions(1e-3).weight_decay(1e-2)));
+  g.emplace_back(std::vector<torch::Tensor>{p[2]});
+  MultiTensorAdamW o(g, optim::AdamWOptions(0.1).weight_decay(0.05), OptimizerImpl::kMultiTensor);
+  ASSERT_EQ(o.param_groups().size(), 2u);
+  const auto& o0 = static_cast<const optim::AdamWOptions&>(o.param_groups()[0].options());
+  const auto& o1 = static_cast<const optim::AdamWOptions&>(o.param_groups()[1].options());
+  EXPECT_EQ(o0.lr(), 1e-3);
+  EXPECT_EQ(o0.weight_decay(), 1e-2);
+  EXPECT_EQ(o1.lr(), 0.1);
+  EXPECT_EQ(o1.weight_decay(), 0.05);
+  // and the step uses them: with a zero gradient only the decay moves p0, by the factor 1 - 1e-3 * 1e-2
+  const torch::Tensor before = p[0].detach().clone();
+  for (auto& t : p) t.mutable_grad() = torch::zeros_like(t);
+  o.step();
+  EXPECT_TRUE(torch::allclose(p[0], before * (1 - 1e-3 * 1e-2), 0, 1e-7));
+}
+
+TEST(MultiTensorAdamW, ZeroGradsKeepsGradientsDefinedSoUnusedParametersStillDecay) {
+  for (OptimizerImpl impl : {OptimizerImpl::kMultiTensor, OptimizerImpl::kPerTensor}) {
+    std::vector<torch::Tensor> p = make_params(9);
+    MultiTensorAdamW o(p, optim::AdamWOptions(0.1).weight_decay(0.5), impl);
+    set_grads(p, 3);  // all five have gradients
+    o.step();
+    o.zero_grads();
+    for (size_t i = 0; i < p.size(); ++i) {
+      ASSERT_TRUE(p[i].grad().defined()) << i;
+      EXPECT_EQ(p[i].grad().abs().sum().item<double>(), 0.0) << i;
+    }
+    // a step on the zeroed gradients still decays and moves on the momentum: for the scalar tensor 3,
+    // p <- p (1 - lr wd) - lr / bc1 * m / (sqrt(v / bc2) + eps) with m, v after step 2 (g = 0)
+    const auto& st = state_of(o, p[3]);
+    const double m = st.exp_avg().item<double>() * 0.9, v = st.exp_avg_sq().item<double>() * 0.999;
+    const double bc1 = 1 - 0.9 * 0.9, bc2 = 1 - 0.999 * 0.999;
+    const double expect = p[3].item<double>() * (1 - 0.1 * 0.5) - 0.1 / bc1 * m / (std::sqrt(v / bc2) + 1e-8);
+    o.step();
+    EXPECT_NEAR(p[3].item<double>(), expect, 1e-5 * std::abs(expect) + 1e-7);
+    EXPECT_EQ(state_of(o, p[3]).step(), 2);
+    // a gradient that carries autograd history is detached, as LibTorch 1.13's zero_grad does
+    torch::Tensor w = torch::full({}, 2.0, torch::requires_grad());
+    p[0].mutable_grad() = torch::ones_like(p[0]) * w;
+    ASSERT_TRUE(p[0].grad().requires_grad());
+    o.zero_grads();
+    EXPECT_FALSE(p[0].grad().requires_grad());
+    EXPECT_EQ(p[0].grad().abs().sum().item<double>(), 0.0);
   }
 }
 
