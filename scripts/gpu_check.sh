@@ -107,15 +107,17 @@ if has loader && [ -x "$B/sparseworld" ]; then
   fi
   # train-teams: the workers' OpenMP teams left at LibTorch's default (the behaviour before session 6), side by side;
   # train-scalar: the scalar resize passes (the loader before session 8); train-refgt: the GT point sets of the tensor
-  # implementation (the loader before session 11)
-  for v in ${SW_LOADER_VARIANTS:-train train-refgt train-teams train-scalar train test}; do
+  # implementation (the loader before session 11); train-glibc: glibc's own malloc thresholds (SW_MALLOC_TUNING=default,
+  # the loader before session 12)
+  for v in ${SW_LOADER_VARIANTS:-train train-glibc train-refgt train-teams train-scalar train test}; do
     if [ "$(left)" -lt 40 ]; then echo "bench loader $v: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     extra=""; [ $v = test ] && extra="--test-transform"; [ $v = train-teams ] && extra="--worker-omp-teams"
     [ $v = train-scalar ] && extra="--scalar-resize"; [ $v = train-refgt ] && extra="--reference-gt"
-    timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode loader --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
+    mt=""; [ $v = train-glibc ] && mt=default
+    SW_MALLOC_TUNING=$mt timeout "$(( $(left) - 10 ))" "$B/sparseworld" bench --mode loader --config "$ROOT/configs/sparseworld_r50_704x256.yaml" \
       --set "data.dataroot=$LD" --set data.version=v1.0-synth --set "data.source_size=[900,1600]" --workers "$(nproc)" \
       --samples 64 --warmup "$(nproc)" --extrapolate-cores "$(nproc)" $extra > "$OUT/bench_loader_$v.json" 2> "$OUT/bench_loader_$v.txt"
-    echo "bench loader $v: rc=$?; $(grep -oE '"(samples_per_second|samples_per_cpu_second|photometric_ms_per_image|decode_resize_ms_per_image_(scalar|vector)|gt_points_ms_per_sample(_reference)?|occ_read_ms_per_sample|load_average_1m)": [0-9.e+-]+' "$OUT/bench_loader_$v.json" | tr '\n' ' ')" \
+    echo "bench loader $v: rc=$?; $(grep -oE '"(samples_per_second|samples_per_cpu_second|photometric_ms_per_image|decode_resize_ms_per_image_(scalar|vector)|gt_points_ms_per_sample(_reference)?|occ_read_ms_per_sample|malloc_tuning|load_average_1m)": [0-9a-z.+-]+' "$OUT/bench_loader_$v.json" | tr '\n' ' ')" \
       | tee -a "$OUT/summary.txt"
   done
 fi

@@ -3,6 +3,9 @@
 #include <c10/core/Allocator.h>
 #include <c10/core/CPUAllocator.h>
 #include <sys/mman.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <atomic>
@@ -140,6 +143,21 @@ class CachingCpuAllocator final : public c10::Allocator {
 
 CachingCpuAllocator* CachingCpuAllocator::instance_ = nullptr;
 std::once_flag install_once;
+MallocTuning tuning;
+
+constexpr size_t kMmapThreshold = size_t(32) << 20;  // glibc's largest allowed value on 64-bit (HEAP_MAX_SIZE / 2)
+constexpr size_t kTrimThreshold = size_t(512) << 20;
+
+void apply_malloc_tuning() {
+  const char* env = std::getenv("SW_MALLOC_TUNING");
+  if (env && std::string(env) == "default") return;
+#if defined(__GLIBC__)
+  // mallopt returns 1 on success; fixing the mmap threshold also ends glibc's dynamic adjustment of both values
+  if (mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMmapThreshold)) == 1 &&
+      mallopt(M_TRIM_THRESHOLD, static_cast<int>(kTrimThreshold)) == 1)
+    tuning = MallocTuning{true, kMmapThreshold, kTrimThreshold};
+#endif
+}
 
 }  // namespace
 
@@ -147,6 +165,7 @@ bool install_cpu_caching_allocator(size_t max_cached_bytes, size_t min_block_byt
   const char* env = std::getenv("SW_CPU_ALLOCATOR");
   if (env && std::string(env) == "default") return CachingCpuAllocator::instance_ != nullptr;
   std::call_once(install_once, [&] {
+    apply_malloc_tuning();
     // Leaked on purpose: tensors released during static destruction still return their blocks here.
     CachingCpuAllocator::instance_ =
         new CachingCpuAllocator(c10::GetDefaultCPUAllocator(), max_cached_bytes, min_block_bytes);
@@ -154,6 +173,8 @@ bool install_cpu_caching_allocator(size_t max_cached_bytes, size_t min_block_byt
   });
   return true;
 }
+
+MallocTuning malloc_tuning() { return tuning; }
 
 CpuAllocatorStats cpu_allocator_stats() {
   return CachingCpuAllocator::instance_ ? CachingCpuAllocator::instance_->stats() : CpuAllocatorStats{};

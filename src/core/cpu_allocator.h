@@ -28,6 +28,20 @@ struct CpuAllocatorStats {
 /// Returns true when the caching allocator is active.
 bool install_cpu_caching_allocator(size_t max_cached_bytes = size_t(4) << 30, size_t min_block_bytes = size_t(1) << 20);
 
+/// glibc malloc settings for a process whose many threads allocate and free the same sizes over and over (the
+/// loader's workers: per-sample buffers below the caching allocator's 1 MB, the GT's 2.9 MB scratch grids, image
+/// files). By default glibc returns freed memory at the top of each thread's arena to the OS (trim threshold twice
+/// the dynamic mmap threshold, a few MB) and maps blocks above the mmap threshold afresh, so each sample faults its
+/// pages in again; with 16 workers that was 3.4x the page faults of 2 workers on the same 96 samples (docs/data.md).
+/// Tuned: mmap threshold 32 MB (glibc's maximum; larger tensors are the caching allocator's anyway) and trim
+/// threshold 512 MB, i.e. freed memory stays in the arenas for reuse. Applied by install_cpu_caching_allocator
+/// unless SW_MALLOC_TUNING=default (glibc's own behaviour) or SW_CPU_ALLOCATOR=default; no effect without glibc.
+struct MallocTuning {
+  bool active = false;
+  size_t mmap_threshold = 0, trim_threshold = 0;  ///< bytes, when active
+};
+MallocTuning malloc_tuning();
+
 /// Counters of the installed caching allocator (all zero when not installed).
 CpuAllocatorStats cpu_allocator_stats();
 

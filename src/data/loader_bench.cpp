@@ -13,6 +13,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "core/cpu_allocator.h"
 #include "core/error.h"
 #include "core/strings.h"
 #include "data/dataset.h"
@@ -242,6 +243,7 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
   add("gt_points", r.gt_points ? "true" : "false");
   add("pinned", r.pinned ? "true" : "false");
   add("single_threaded_workers", r.single_threaded_workers ? "true" : "false");
+  add("malloc_tuning", malloc_tuning().active ? "true" : "false");  // SW_MALLOC_TUNING=default: glibc's own
   add("images_per_sample", std::to_string(r.images_per_sample));
   add("source_image", q(std::to_string(r.src_w) + "x" + std::to_string(r.src_h)));
   add("dataset_samples", std::to_string(r.dataset_samples));

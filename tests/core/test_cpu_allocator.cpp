@@ -2,7 +2,11 @@
 
 #include <c10/core/CPUAllocator.h>
 
+#include <sys/resource.h>
+
+#include <cstdlib>
 #include <cstring>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -11,6 +15,62 @@
 
 namespace sw {
 namespace {
+
+// AddressSanitizer replaces malloc (its mallopt does nothing)
+#if defined(__SANITIZE_ADDRESS__)
+#define SW_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SW_TEST_ASAN 1
+#endif
+#endif
+
+/// Minor page faults of a free + malloc + touch of `bytes` after a first malloc + touch + free, on this thread.
+long refault_pages(size_t bytes) {
+  auto faults = [] {
+    rusage u{};
+    getrusage(RUSAGE_THREAD, &u);
+    return u.ru_minflt;
+  };
+  auto touch = [](char* p, size_t n) {
+    for (size_t i = 0; i < n; i += 4096) p[i] = static_cast<char>(i);
+  };
+  char* a = static_cast<char*>(std::malloc(bytes));
+  touch(a, bytes);
+  std::free(a);
+  const long before = faults();
+  char* b = static_cast<char*>(std::malloc(bytes));
+  touch(b, bytes);
+  const long after = faults();
+  std::free(b);
+  return after - before;
+}
+
+// With the tuning (test main installs it as the CLI does), a freed 8 MB block stays in the thread's arena: taking
+// it again costs no page faults, on the main thread and on a fresh one (its own arena). With glibc's defaults the
+// main thread's 8 MB is above the initial mmap threshold and faults all 2,048 pages again (a standalone check in a
+// fresh process: 2,048 untuned, 0 tuned).
+TEST(CpuAllocator, MallocTuningKeepsFreedMemoryForReuse) {
+  const MallocTuning t = malloc_tuning();
+#if defined(__GLIBC__) && !defined(SW_TEST_ASAN)
+  for (const char* var : {"SW_MALLOC_TUNING", "SW_CPU_ALLOCATOR"}) {
+    const char* v = std::getenv(var);
+    if (v && std::string(v) == "default") GTEST_SKIP() << var << "=default: the tuning is switched off";
+  }
+  ASSERT_TRUE(t.active);
+  EXPECT_EQ(t.mmap_threshold, size_t(32) << 20);
+  EXPECT_EQ(t.trim_threshold, size_t(512) << 20);
+  EXPECT_LT(refault_pages(size_t(8) << 20), 64);
+  long worker = -1;
+  std::thread([&] {
+    refault_pages(size_t(8) << 20);  // the new arena's first heap grows once
+    worker = refault_pages(size_t(8) << 20);
+  }).join();
+  EXPECT_LT(worker, 64);
+#else
+  GTEST_SKIP() << "not glibc malloc (or AddressSanitizer's)";
+#endif
+}
 
 TEST(CpuAllocator, ReusesLargeBlocksAndForwardsSmallOnes) {
   ASSERT_TRUE(install_cpu_caching_allocator());  // test main installed it already: idempotent
