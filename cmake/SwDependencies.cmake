@@ -132,7 +132,8 @@ int probe() {
   r->save("trace.json");
   return static_cast<int>(us);
 }
-]=] SW_HAVE_TORCH_PROFILER)
+]=] SW_HAVE_TORCH_PROFILER_V2)  # _V2: a build folder whose cached probe used durationUs() re-probes
+set(SW_HAVE_TORCH_PROFILER ${SW_HAVE_TORCH_PROFILER_V2})
 set(CMAKE_TRY_COMPILE_TARGET_TYPE "${_sw_try_type}")
 unset(CMAKE_REQUIRED_INCLUDES)
 unset(CMAKE_REQUIRED_FLAGS)

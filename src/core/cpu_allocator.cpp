@@ -152,10 +152,11 @@ void apply_malloc_tuning() {
   const char* env = std::getenv("SW_MALLOC_TUNING");
   if (env && std::string(env) == "default") return;
 #if defined(__GLIBC__)
-  // mallopt returns 1 on success; fixing the mmap threshold also ends glibc's dynamic adjustment of both values
-  if (mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMmapThreshold)) == 1 &&
-      mallopt(M_TRIM_THRESHOLD, static_cast<int>(kTrimThreshold)) == 1)
-    tuning = MallocTuning{true, kMmapThreshold, kTrimThreshold};
+  // mallopt returns 1 on success; fixing the mmap threshold also ends glibc's dynamic adjustment of both values.
+  // Each setting is recorded on its own (a sanitizer's malloc ignores both); active = both took effect.
+  if (mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMmapThreshold)) == 1) tuning.mmap_threshold = kMmapThreshold;
+  if (mallopt(M_TRIM_THRESHOLD, static_cast<int>(kTrimThreshold)) == 1) tuning.trim_threshold = kTrimThreshold;
+  tuning.active = tuning.mmap_threshold != 0 && tuning.trim_threshold != 0;
 #endif
 }
 

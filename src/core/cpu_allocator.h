@@ -38,7 +38,7 @@ bool install_cpu_caching_allocator(size_t max_cached_bytes = size_t(4) << 30, si
 /// unless SW_MALLOC_TUNING=default (glibc's own behaviour) or SW_CPU_ALLOCATOR=default; no effect without glibc.
 struct MallocTuning {
   bool active = false;
-  size_t mmap_threshold = 0, trim_threshold = 0;  ///< bytes, when active
+  size_t mmap_threshold = 0, trim_threshold = 0;  ///< bytes of each setting that took effect (0: glibc's own)
 };
 MallocTuning malloc_tuning();
 

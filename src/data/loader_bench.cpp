@@ -222,6 +222,9 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
   std::tie(r.resize_ms_scalar, r.resize_ms_vector) = time_resize(first_paths, first_aug, 2);
   set_vector_resize_enabled(true);
   if (r.gt) std::tie(r.gt_points_ms_reference, r.gt_points_ms, r.occ_read_ms) = time_gt(*ds, first_sample, 3);
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  r.peak_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
   return r;
 }
 
@@ -244,6 +247,7 @@ std::string loader_bench_json(const LoaderBenchResult& r, const std::string& con
   add("pinned", r.pinned ? "true" : "false");
   add("single_threaded_workers", r.single_threaded_workers ? "true" : "false");
   add("malloc_tuning", malloc_tuning().active ? "true" : "false");  // SW_MALLOC_TUNING=default: glibc's own
+  add("peak_rss_mb", n(r.peak_rss_mb));
   add("images_per_sample", std::to_string(r.images_per_sample));
   add("source_image", q(std::to_string(r.src_w) + "x" + std::to_string(r.src_h)));
   add("dataset_samples", std::to_string(r.dataset_samples));

@@ -63,6 +63,7 @@ struct LoaderBenchResult {
   /// stacked GT), the tensor implementation vs the loader's (same run, same grids), and ms to read its F+1 labels.npz
   double gt_points_ms_reference = 0, gt_points_ms = 0, occ_read_ms = 0;
   bool reference_gt = false;  ///< the timed epochs built the GT point sets with the tensor implementation
+  double peak_rss_mb = 0;     ///< the process's peak resident memory (getrusage ru_maxrss) at the end of the run
 };
 
 /// Run the benchmark on the dataset of `cfg` (data.dataroot / data.version, through the index cache).

@@ -39,10 +39,10 @@ OptimizerImpl parse_optimizer_impl(const std::string& value, const std::string& 
 MultiTensorAdamW::MultiTensorAdamW(std::vector<torch::optim::OptimizerParamGroup> groups,
                                    torch::optim::AdamWOptions defaults, OptimizerImpl impl)
     : torch::optim::AdamW(groups, defaults), impl_(impl) {
-  // LibTorch >= 2.1's add_param_group merges a group's options into the defaults field by field, replacing every
-  // field that equals AdamWOptions' own default (lr 1e-3, weight decay 1e-2, ...) by the optimiser's default: a
-  // group that asks for exactly wd 1e-2 would silently get `defaults`' decay. 1.13 keeps a group's options whole;
-  // so do we, on every version.
+  // Newer LibTorch (2.x) add_param_group merges a group's options into the defaults field by field, replacing
+  // every field that equals AdamWOptions' own default (lr 1e-3, weight decay 1e-2, ...) by the optimiser's
+  // default: a group that asks for exactly wd 1e-2 would silently get `defaults`' decay. 1.13 keeps a group's
+  // options whole; so do we, on every version.
   SW_CHECK(param_groups_.size() == groups.size(), "MultiTensorAdamW: ", groups.size(), " groups given, ",
            param_groups_.size(), " built");
   for (size_t i = 0; i < groups.size(); ++i)
@@ -58,7 +58,10 @@ void MultiTensorAdamW::zero_grads() {
   for (auto& g : param_groups_)
     for (auto& p : g.params())
       if (p.grad().defined()) {
-        p.mutable_grad().detach_();  // as LibTorch 1.13's zero_grad: a gradient with history is cut loose
+        // as PyTorch's zero_grad(set_to_none=False): a gradient with history is cut loose (in place, so that
+        // p.grad() is the zeroed tensor), one that merely requires grad stops requiring it
+        if (p.grad().grad_fn()) p.mutable_grad().detach_();
+        else if (p.grad().requires_grad()) p.mutable_grad().requires_grad_(false);
         grads.push_back(p.grad());
       }
   if (grads.empty()) return;

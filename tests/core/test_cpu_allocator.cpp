@@ -16,11 +16,11 @@
 namespace sw {
 namespace {
 
-// AddressSanitizer replaces malloc (its mallopt does nothing)
-#if defined(__SANITIZE_ADDRESS__)
+// Address, thread and memory sanitizers replace malloc (their mallopt does nothing)
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define SW_TEST_ASAN 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
 #define SW_TEST_ASAN 1
 #endif
 #endif
@@ -68,7 +68,7 @@ TEST(CpuAllocator, MallocTuningKeepsFreedMemoryForReuse) {
   }).join();
   EXPECT_LT(worker, 64);
 #else
-  GTEST_SKIP() << "not glibc malloc (or AddressSanitizer's)";
+  GTEST_SKIP() << "not glibc malloc (a sanitizer's)";
 #endif
 }
 

@@ -1,5 +1,5 @@
 // `sparseworld bench --mode loader` (data/loader_bench.h) on a small synthetic dataset: what it times and reports,
-// including the side-by-side resize timing and the --scalar-resize switch.
+// including the side-by-side resize and GT point-set timings and the --scalar-resize / --reference-gt switches.
 #include <torch/torch.h>
 
 #include "core/config.h"
@@ -16,7 +16,7 @@ struct LoaderBenchRun {
   std::string json;
 };
 
-LoaderBenchRun run(bool scalar_resize, bool train) {
+LoaderBenchRun run(bool scalar_resize, bool train, bool reference_gt = false) {
   Config c = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
                          {"data.dataroot=" + test::small_synth_dataset(), "data.source_size=[54,96]",
                           "data.input_size=[32,64]", "data.augment.photometric=true"});  // jitter timed too
@@ -29,6 +29,7 @@ LoaderBenchRun run(bool scalar_resize, bool train) {
   o.warmup = 1;
   o.train = train;
   o.scalar_resize = scalar_resize;
+  o.reference_gt = reference_gt;
   LoaderBenchRun out;
   out.r = run_loader_bench(c.data, t, o);
   out.json = loader_bench_json(out.r, config_hash(c));
@@ -51,6 +52,20 @@ TEST(LoaderBench, TimesWholeEpochsAndReportsBothResizePaths) {
                         "\"decode_resize_ms_per_image_vector\"", "\"photometric_ms_per_image\""})
     EXPECT_NE(a.json.find(k), std::string::npos) << k << " missing in\n" << a.json;
   EXPECT_TRUE(vector_resize_active() || !__builtin_cpu_supports("avx2")) << "the bench left the vector passes off";
+  // the GT point sets timed both ways on the first sample, and the labels.npz read
+  EXPECT_FALSE(a.r.reference_gt);
+  EXPECT_GT(a.r.gt_points_ms_reference, 0);
+  EXPECT_GT(a.r.gt_points_ms, 0);
+  EXPECT_GT(a.r.occ_read_ms, 0);
+  EXPECT_GT(a.r.peak_rss_mb, 10);
+  for (const char* k : {"\"gt_points_ms_per_sample_reference\"", "\"gt_points_ms_per_sample\"",
+                        "\"occ_read_ms_per_sample\"", "\"reference_gt_points\": false", "\"malloc_tuning\"",
+                        "\"peak_rss_mb\""})
+    EXPECT_NE(a.json.find(k), std::string::npos) << k << " missing in\n" << a.json;
+
+  LoaderBenchRun g = run(false, true, /*reference_gt=*/true);  // --reference-gt: the epochs on the tensor version
+  EXPECT_TRUE(g.r.reference_gt && g.r.gt_points);
+  EXPECT_NE(g.json.find("\"reference_gt_points\": true"), std::string::npos) << g.json;
 
   LoaderBenchRun s = run(true, false);  // --scalar-resize, test transform
   EXPECT_FALSE(s.r.vector_resize);

@@ -181,9 +181,9 @@ TEST(MultiTensorAdamW, AutoPicksThePerTensorLoopOnTheCpu) {
 }
 
 TEST(MultiTensorAdamW, AGroupKeepsItsOwnOptionsEvenWhereTheyEqualAdamWOptionsDefaults) {
-  // LibTorch >= 2.1 would replace the group's lr 1e-3 and wd 1e-2 (AdamWOptions' own defaults) by the optimiser's
-  // defaults (lr 0.1, wd 0.05); the group's values must stand on every version, and a group without options
-  // takes the optimiser's.
+  // Newer LibTorch (2.x) would replace the group's lr 1e-3 and wd 1e-2 (AdamWOptions' own defaults) by the
+  // optimiser's defaults (lr 0.1, wd 0.05); the group's values must stand on every version, and a group without
+  // options takes the optimiser's. (On 1.13 this passes with or without the re-applied options: it guards 2.x.)
   std::vector<torch::Tensor> p = make_params(5);
   std::vector<optim::OptimizerParamGroup> g;
   g.emplace_back(std::vector<torch::Tensor>{p[0], p[1]},
