@@ -56,6 +56,56 @@ bool all_free(const uint8_t* p) {
   return w == kFreeWord;
 }
 
+// The pieces of the stacked GT (model-spec §6.3) that the loader's implementation and the tensor reference share.
+
+/// The order in which frames are written: t = 0, F, F-1, ..., 1 (a later write overwrites).
+std::vector<int64_t> stack_order(int64_t F) {
+  std::vector<int64_t> order = {0};
+  for (int64_t t = F; t >= 1; --t) order.push_back(t);
+  return order;
+}
+
+/// (N, 3) int64 extended-grid indices of frame t's points: moved into the current frame by T_{t->0} = f2c[t - 1]
+/// for t > 0 (q = R·p + t), then torch '//' (floor division) of (q - min) by 0.4, in float32 as the reference.
+torch::Tensor stack_indices(const torch::Tensor& points, const torch::Tensor& f2c, int64_t t) {
+  torch::Tensor q = points;
+  if (t > 0) {
+    const torch::Tensor T = f2c[t - 1];
+    q = torch::matmul(q, T.slice(0, 0, 3).slice(1, 0, 3).t()) + T.slice(0, 0, 3).select(1, 3);
+  }
+  const torch::Tensor lo = torch::tensor({-80.f, -60.f, -3.f});
+  return torch::div(q - lo, 0.4, "floor").to(torch::kLong).contiguous();
+}
+
+/// Linear index of (a, b, c) in the extended grid, or -1 outside it.
+int64_t stack_linear(const int64_t* abc) {
+  const int64_t a = abc[0], b = abc[1], c = abc[2];
+  if (a < 0 || a >= kStackX || b < 0 || b >= kStackY || c < 0 || c >= kStackZ) return -1;
+  return (a * kStackY + b) * kStackZ + c;
+}
+
+/// The centre of extended-grid voxel `lin`, in the current ego frame (float32).
+std::array<float, 3> stack_centre(int64_t lin) {
+  const int64_t a = lin / (int64_t(kStackY) * kStackZ), b = (lin / kStackZ) % kStackY, c = lin % kStackZ;
+  return {(static_cast<float>(a) + 0.5f) * 0.4f - 80.f, (static_cast<float>(b) + 0.5f) * 0.4f - 60.f,
+          (static_cast<float>(c) + 0.5f) * 0.4f - 3.f};
+}
+
+/// The temporal filter: stamp_0, or x > 40, or (x > 35 and stamp_2), or (x > 30 and stamp_1).
+bool keep_stacked(float x, bool s0, bool s1, bool s2) {
+  return s0 || x > 40.f || (x > 35.f && s2) || (x > 30.f && s1);
+}
+
+OccPoints pack_stacked(std::vector<float>& pts, std::vector<int64_t>& labels, std::vector<uint8_t>& stamps,
+                       int64_t S) {
+  const int64_t N = static_cast<int64_t>(labels.size());
+  OccPoints out;
+  out.points = torch::from_blob(pts.data(), {N, 3}, torch::kFloat).clone();
+  out.labels = torch::from_blob(labels.data(), {N}, torch::kLong).clone();
+  out.stamps = torch::from_blob(stamps.data(), {N, S}, torch::kUInt8).clone();
+  return out;
+}
+
 /// The stacked GT of precomputed single-frame sets with a per-voxel stamp mask of type Mask (one bit per frame).
 template <class Mask>
 OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor& fut2cur, bool temporal_filter) {
@@ -64,30 +114,20 @@ OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor
   static_assert(nvox % 8 == 0, "the free-word scan reads eight voxels at a time");
   std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
   std::vector<Mask> stamp(static_cast<size_t>(nvox), Mask{0});
-  const torch::Tensor lo = torch::tensor({-80.f, -60.f, -3.f});
   const torch::Tensor f2c = fut2cur.to(torch::kFloat).contiguous();
 
-  std::vector<int64_t> order = {0};
-  for (int64_t t = F; t >= 1; --t) order.push_back(t);
-  for (int64_t t : order) {
+  for (int64_t t : stack_order(F)) {
     const OccPoints& p = frames[static_cast<size_t>(t)];
-    torch::Tensor q = p.points;
-    if (t > 0) {
-      torch::Tensor T = f2c[t - 1];
-      q = torch::matmul(q, T.slice(0, 0, 3).slice(1, 0, 3).t()) + T.slice(0, 0, 3).select(1, 3);
-    }
-    // torch '//' (floor division) in float32, as the reference
-    const torch::Tensor idx = torch::div(q - lo, 0.4, "floor").to(torch::kLong).contiguous();
+    const torch::Tensor idx = stack_indices(p.points, f2c, t);
     const torch::Tensor lab = p.labels.to(torch::kLong).contiguous();
     const int64_t* ip = idx.data_ptr<int64_t>();
     const int64_t* lp = lab.data_ptr<int64_t>();
     const Mask bit = static_cast<Mask>(Mask{1} << t);
     for (int64_t n = 0, N = idx.size(0); n < N; ++n) {
-      const int64_t a = ip[3 * n], b = ip[3 * n + 1], c = ip[3 * n + 2];
-      if (a < 0 || a >= kStackX || b < 0 || b >= kStackY || c < 0 || c >= kStackZ) continue;
-      const size_t lin = static_cast<size_t>((a * kStackY + b) * kStackZ + c);
-      stamp[lin] = static_cast<Mask>(stamp[lin] | bit);
-      sem[lin] = static_cast<uint8_t>(lp[n]);
+      const int64_t lin = stack_linear(ip + 3 * n);
+      if (lin < 0) continue;
+      stamp[static_cast<size_t>(lin)] = static_cast<Mask>(stamp[static_cast<size_t>(lin)] | bit);
+      sem[static_cast<size_t>(lin)] = static_cast<uint8_t>(lp[n]);
     }
   }
   std::vector<float> pts;
@@ -98,26 +138,15 @@ OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor
     if (all_free(sp + w)) continue;
     for (int64_t lin = w; lin < w + 8; ++lin) {
       if (sp[lin] == kOccFree) continue;
-      const int64_t a = lin / (int64_t(kStackY) * kStackZ), b = (lin / kStackZ) % kStackY, c = lin % kStackZ;
-      const float x = (static_cast<float>(a) + 0.5f) * 0.4f - 80.f;
-      const float y = (static_cast<float>(b) + 0.5f) * 0.4f - 60.f;
-      const float z = (static_cast<float>(c) + 0.5f) * 0.4f - 3.f;
+      const std::array<float, 3> xyz = stack_centre(lin);
       const Mask m = stamp[static_cast<size_t>(lin)];
-      if (temporal_filter) {
-        const bool s0 = m & 1u, s1 = S > 1 && (m & 2u), s2 = S > 2 && (m & 4u);
-        if (!(s0 || x > 40.f || (x > 35.f && s2) || (x > 30.f && s1))) continue;
-      }
-      pts.insert(pts.end(), {x, y, z});
+      if (temporal_filter && !keep_stacked(xyz[0], m & 1u, S > 1 && (m & 2u), S > 2 && (m & 4u))) continue;
+      pts.insert(pts.end(), xyz.begin(), xyz.end());
       labels.push_back(sp[lin]);
       for (int64_t t = 0; t < S; ++t) stamps.push_back(static_cast<uint8_t>((m >> t) & 1u));
     }
   }
-  const int64_t N = static_cast<int64_t>(labels.size());
-  OccPoints out;
-  out.points = torch::from_blob(pts.data(), {N, 3}, torch::kFloat).clone();
-  out.labels = torch::from_blob(labels.data(), {N}, torch::kLong).clone();
-  out.stamps = torch::from_blob(stamps.data(), {N, S}, torch::kUInt8).clone();
-  return out;
+  return pack_stacked(pts, labels, stamps, S);
 }
 
 }  // namespace
@@ -200,26 +229,17 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   const int64_t nvox = int64_t(kStackX) * kStackY * kStackZ;
   std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
   std::vector<uint8_t> stamp(static_cast<size_t>(nvox * S), 0);
-  const torch::Tensor lo = torch::tensor({-80.f, -60.f, -3.f});
   torch::Tensor f2c = fut2cur.to(torch::kFloat).contiguous();
 
-  std::vector<int64_t> order = {0};
-  for (int64_t t = F; t >= 1; --t) order.push_back(t);
-  for (int64_t t : order) {
+  for (int64_t t : stack_order(F)) {
     OccPoints p = reference::occ_points(occ[t]);
-    torch::Tensor q = p.points;
-    if (t > 0) {
-      torch::Tensor T = f2c[t - 1];
-      q = torch::matmul(q, T.slice(0, 0, 3).slice(1, 0, 3).t()) + T.slice(0, 0, 3).select(1, 3);
-    }
-    torch::Tensor idx = torch::div(q - lo, 0.4, "floor").to(torch::kLong).contiguous();
+    torch::Tensor idx = stack_indices(p.points, f2c, t);
     torch::Tensor lab = p.labels.to(torch::kUInt8).contiguous();
     const int64_t* ip = idx.data_ptr<int64_t>();
     const uint8_t* lp = lab.data_ptr<uint8_t>();
     for (int64_t n = 0; n < idx.size(0); ++n) {
-      int64_t a = ip[3 * n], b = ip[3 * n + 1], c = ip[3 * n + 2];
-      if (a < 0 || a >= kStackX || b < 0 || b >= kStackY || c < 0 || c >= kStackZ) continue;
-      int64_t lin = (a * kStackY + b) * kStackZ + c;
+      const int64_t lin = stack_linear(ip + 3 * n);
+      if (lin < 0) continue;
       stamp[static_cast<size_t>(lin * S + t)] = 1;
       sem[static_cast<size_t>(lin)] = lp[n];
     }
@@ -229,25 +249,14 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   std::vector<uint8_t> stamps;
   for (int64_t lin = 0; lin < nvox; ++lin) {
     if (sem[static_cast<size_t>(lin)] == kOccFree) continue;
-    int64_t a = lin / (int64_t(kStackY) * kStackZ), b = (lin / kStackZ) % kStackY, c = lin % kStackZ;
-    float x = (static_cast<float>(a) + 0.5f) * 0.4f - 80.f;
-    float y = (static_cast<float>(b) + 0.5f) * 0.4f - 60.f;
-    float z = (static_cast<float>(c) + 0.5f) * 0.4f - 3.f;
+    const std::array<float, 3> xyz = stack_centre(lin);
     const uint8_t* st = &stamp[static_cast<size_t>(lin * S)];
-    if (temporal_filter) {
-      bool s0 = st[0], s1 = S > 1 && st[1], s2 = S > 2 && st[2];
-      if (!(s0 || x > 40.f || (x > 35.f && s2) || (x > 30.f && s1))) continue;
-    }
-    pts.insert(pts.end(), {x, y, z});
+    if (temporal_filter && !keep_stacked(xyz[0], st[0], S > 1 && st[1], S > 2 && st[2])) continue;
+    pts.insert(pts.end(), xyz.begin(), xyz.end());
     labels.push_back(sem[static_cast<size_t>(lin)]);
     stamps.insert(stamps.end(), st, st + S);
   }
-  const int64_t N = static_cast<int64_t>(labels.size());
-  OccPoints out;
-  out.points = torch::from_blob(pts.data(), {N, 3}, torch::kFloat).clone();
-  out.labels = torch::from_blob(labels.data(), {N}, torch::kLong).clone();
-  out.stamps = torch::from_blob(stamps.data(), {N, S}, torch::kUInt8).clone();
-  return out;
+  return pack_stacked(pts, labels, stamps, S);
 }
 
 }  // namespace reference
