@@ -52,16 +52,12 @@ void attach_gt_points(SampleBatch& b, bool reference) {
   b.gt_stacked.clear();
   b.gt_frames.clear();
   for (int64_t i = 0; i < B; ++i) {
-    if (reference) {
-      b.gt_stacked.push_back(reference::stacked_gt(b.occ[i], b.fut2cur[i], /*temporal_filter=*/true));
-      std::vector<OccPoints> frames;
-      for (int64_t t = 0; t < F1; ++t) frames.push_back(reference::occ_points(b.occ[i][t]));
-      b.gt_frames.push_back(std::move(frames));
-      continue;
-    }
     std::vector<OccPoints> frames;
-    for (int64_t t = 0; t < F1; ++t) frames.push_back(occ_points(b.occ[i][t]));
-    b.gt_stacked.push_back(stacked_gt(frames, b.fut2cur[i], /*temporal_filter=*/true));
+    for (int64_t t = 0; t < F1; ++t)
+      frames.push_back(reference ? reference::occ_points(b.occ[i][t]) : occ_points(b.occ[i][t]));
+    // the loader's stacked GT reuses the frames; the reference scans the grids again, as it always did
+    b.gt_stacked.push_back(reference ? reference::stacked_gt(b.occ[i], b.fut2cur[i], /*temporal_filter=*/true)
+                                     : stacked_gt(frames, b.fut2cur[i], /*temporal_filter=*/true));
     b.gt_frames.push_back(std::move(frames));
   }
 }
