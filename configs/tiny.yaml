@@ -35,9 +35,10 @@ data:
   input_size: [96, 256]
   augment:
     resize_lim: [0.38, 0.55]  # the reference's absolute range, kept on purpose although it misses this size's test
-                              # scale 0.727 (train warns; up to 59 % zero fill): the relative range [0.63, 0.91] and a
+                              # scale 0.727 (up to 59 % zero fill): the relative range [0.63, 0.91] and a
                               # full-height input both gave lower forecast averages on every seed tried (mIoU avg
                               # 1.32 / 1.26 vs 1.82 over 3 / 2 seeds; docs/training.md, "Image scale")
+    resize_lim_mismatch_ok: true  # so train does not warn about it
     photometric: false        # the reference's jitter (channel swap p = 0.5, hue, saturation) is for real photographs;
                               # in the synthetic world colour is what tells the classes apart, and the jitter hid it:
                               # without it the current frame and the forecast average are better on both seeds tried

@@ -63,7 +63,7 @@ run_one() {
   echo "ablate: training $name -> $work"
   "$BIN" train "${cfgs[@]}" --set "data.dataroot=$DATA" --set "work_dir=$work" "${SETS[@]}" --device "$DEVICE" \
     --resume auto --no-progress > "$work.train.log" 2>&1 || { echo "ablate: $name training failed:"; tail -20 "$work.train.log"; return 1; }
-  ckpt="$(ls -t "$work"/checkpoints/*.pt | head -1)"
+  ckpt="$work/checkpoints/latest.pt"
   t1=$(date +%s)
   echo "ablate: evaluating $name ($ckpt)"
   "$BIN" eval "${cfgs[@]}" --set "data.dataroot=$DATA" --set "work_dir=$work" "${SETS[@]}" --device "$DEVICE" \

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Writes the paper's ablation tables from the runs of scripts/ablate.sh (DIR/<name>/eval/metrics.json).
+"""Writes the paper's ablation tables from the runs of scripts/ablate.sh (DIR/<name>/eval/metrics.json, with or
+without the "units" record: older files hold fractions, see metrics_json.py).
 Standard library only. Usage: scripts/ablation_tables.py DIR [--out FILE.md]"""
 import argparse
-import json
 import math
 import os
 import sys
+
+import metrics_json
 
 TABLES = [
     ("Model components (paper Table 3 layout)",
@@ -22,8 +24,9 @@ TABLES = [
 ]
 
 
-def fmt(v, scale=100.0):
-    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v * scale:.2f}"
+def fmt(v):
+    """mIoU / IoU / collisions in percent, L2 in m: all printed with 2 decimals."""
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.2f}"
 
 
 def main():
@@ -35,8 +38,8 @@ def main():
     for name in sorted(os.listdir(a.dir)):
         p = os.path.join(a.dir, name, "eval", "metrics.json")
         if os.path.isfile(p):
-            with open(p) as f:
-                runs[name] = json.load(f)
+            m = metrics_json.load_or_exit(p, "ablation_tables.py")
+            runs[name] = m
     if not runs:
         sys.exit(f"ablation_tables.py: no {a.dir}/<name>/eval/metrics.json found")
     timings = {}
@@ -67,7 +70,7 @@ def main():
                 l2 = [s.get(f"plan/l2_stp3/{h}") for h in ("1s", "2s", "3s")]
                 col = [s.get(f"plan/col_stp3/{h}") for h in ("1s", "2s", "3s")]
                 avg = lambda xs: sum(xs) / 3 if all(x is not None for x in xs) else None
-                cells = [fmt(s.get("miou/avg")), fmt(s.get("iou/avg"))] + [fmt(x, 1.0) for x in l2 + [avg(l2)]] + \
+                cells = [fmt(s.get("miou/avg")), fmt(s.get("iou/avg"))] + [fmt(x) for x in l2 + [avg(l2)]] + \
                         [fmt(x) for x in col + [avg(col)]]
                 out.append(f"| {label} (`{name}`) | " + " | ".join(cells) + " |")
         out.append("")

@@ -25,10 +25,10 @@ step "test_deploy"
 "$B/tests/test_deploy" || fail=1
 
 step "synthetic scene + 1-iteration checkpoint in $W"
-"$SW" synth --out "$W/synth" --scenes 1 --samples-per-scene 16 --image-size 352x198 --seed 3 --val-scenes 0 || exit 1
+"$SW" synth --overwrite --out "$W/synth" --scenes 1 --samples-per-scene 16 --image-size 352x198 --seed 3 --val-scenes 0 || exit 1
 "$SW" train "${CFG[@]}" --set work_dir="$W/run" --set train.epochs=1 --set train.max_iters_per_epoch=1 \
   --set train.eval_interval=0 --no-progress 2>&1 | tail -3 || exit 1
-CK=$(ls "$W"/run/checkpoints/epoch_*.pt | tail -1)
+CK="$W/run/checkpoints/latest.pt"
 echo "checkpoint $CK"
 
 for d in $( [ "$DEV" = cpu ] && echo cpu || echo "$DEV cpu" ); do

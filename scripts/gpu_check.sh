@@ -101,7 +101,7 @@ if has loader && [ -x "$B/sparseworld" ]; then
   LD=/tmp/sw_synth_1600
   if [ ! -f "$LD/v1.0-synth/sample.json" ] && [ "$(left)" -gt 90 ]; then
     t0=$(date +%s)
-    "$B/sparseworld" synth --out "$LD" --scenes 3 --samples-per-scene 24 --image-size 1600x900 --val-scenes 0 --seed 3 \
+    "$B/sparseworld" synth --overwrite --out "$LD" --scenes 3 --samples-per-scene 24 --image-size 1600x900 --val-scenes 0 --seed 3 \
       > "$OUT/synth_1600.log" 2>&1
     echo "synth 1600x900: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
   fi
@@ -149,7 +149,7 @@ synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
   AD="$ROOT/data/synth"
   if [ ! -f "$AD/v1.0-synth/sample.json" ]; then
     t0=$(date +%s)
-    "$B/sparseworld" synth --out "$AD" --scenes 8 --samples-per-scene 40 --image-size 352x198 --seed 1 > "$OUT/synth.log" 2>&1
+    "$B/sparseworld" synth --overwrite --out "$AD" --scenes 8 --samples-per-scene 40 --image-size 352x198 --seed 1 > "$OUT/synth.log" 2>&1
     echo "synth: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
   fi
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Prints the paper's Table 1 (4D occupancy forecasting) and Table 2 (planning) from a metrics.json written by
 `sparseworld eval`, side by side with the published numbers (configs/paper/published_results.json) and the
-difference. Standard library only.
+difference. Reads metrics.json files with and without the "units" record (older ones hold fractions; see
+metrics_json.py). Standard library only.
 
 Usage: scripts/paper_tables.py METRICS_JSON [--published FILE] [--out FILE.md]
 """
@@ -10,6 +11,8 @@ import json
 import math
 import os
 import sys
+
+import metrics_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HORIZONS = ["0s", "1s", "2s", "3s", "avg"]
@@ -33,23 +36,17 @@ def main():
     ap.add_argument("--out")
     a = ap.parse_args()
     try:
-        with open(a.metrics) as f:
-            m = json.load(f)
+        m = metrics_json.load(a.metrics)
         with open(a.published) as f:
             pub = json.load(f)
     except (OSError, json.JSONDecodeError) as e:
         sys.exit(f"paper_tables.py: {e}")
-    s = m.get("metrics")
-    if s is None:
+    if m is None:
         sys.exit(f"paper_tables.py: {a.metrics} has no 'metrics' object (not written by `sparseworld eval`?)")
+    s = m["metrics"]  # mIoU / IoU / collisions in percent, L2 in m
 
-    def ours(key, scale=100.0):
-        v = s.get(key)
-        if v is None:
-            return None
-        if key.endswith("/avg") and key.startswith(("plan/",)):
-            return v
-        return v * scale
+    def ours(key):
+        return s.get(key)
 
     lines = []
     lines.append(f"Checkpoint `{m.get('checkpoint')}`, config {m.get('config_hash')}, split {m.get('split')}, "
@@ -76,10 +73,9 @@ def main():
     lines.append("")
     lines.append("| metric | " + " | ".join(PLAN_HORIZONS) + " |")
     lines.append("|---|" + "---|" * len(PLAN_HORIZONS))
-    for metric, key, scale, digits in (("L2 (m)", "l2", 1.0, 2), ("collision (%)", "col", 100.0, 2)):
+    for metric, key, digits in (("L2 (m)", "l2", 2), ("collision (%)", "col", 2)):
         for proto in ("stp3", "uniad"):
             vals = [s.get(f"plan/{key}_{proto}/{h}") for h in PLAN_HORIZONS[:3]]
-            vals = [None if v is None else v * scale for v in vals]
             finite = [v for v in vals if v is not None and not math.isnan(v)]
             vals.append(sum(finite) / len(finite) if len(finite) == 3 else None)
             lines.append(f"| {metric} ours {proto} | " + " | ".join(fmt(v, digits) for v in vals) + " |")

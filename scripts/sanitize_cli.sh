@@ -32,7 +32,7 @@ step synth "$SW" synth --out "$D" --scenes 3 --samples-per-scene 16 --val-scenes
 step data_check "$SW" data check --dataroot "$D" --version v1.0-synth
 step train "$SW" train "${CFG[@]}"
 step resume "$SW" train "${CFG[@]}" --set train.epochs=3 --resume auto --allow-config-change
-CKPT="$(ls -t "$W"/run/checkpoints/epoch_*.pt | head -1)"
+CKPT="$W/run/checkpoints/latest.pt"
 step tass_show "$SW" tass show --checkpoint "$CKPT" --rows 3
 if "$SW" plot --help > /dev/null 2>&1; then step plot "$SW" plot --log "$W/run/metrics.jsonl" --out "$W/curves.png"; fi
 step eval "$SW" eval "${CFG[@]}" --checkpoint "$CKPT" --out "$W/eval" --save-predictions --max-samples 3

@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Tabulates the runs of scripts/sweep.sh (DIR/sweep.txt, DIR/<name>/seed<S>/full/eval/metrics.json): per run and
 seed the forecast mIoU against the copy-the-current-frame baseline, IoU, kept occupancy and planning L2, and the
-mean over seeds. Standard library only. Usage: scripts/sweep_table.py DIR [--out FILE.md]"""
+mean over seeds. Reads metrics.json files with and without the "units" record (older ones hold fractions; see
+metrics_json.py). Standard library only. Usage: scripts/sweep_table.py DIR [--out FILE.md]"""
 import argparse
-import json
 import math
 import os
 import re
 import sys
+
+import metrics_json
 
 COLS = [("mIoU 0s", "miou/0s"), ("mIoU 1s", "miou/1s"), ("copy 1s", "baseline_copy/miou/1s"),
         ("1s - copy", None), ("mIoU 2s", "miou/2s"), ("mIoU 3s", "miou/3s"), ("mIoU avg", "miou/avg"),
@@ -16,7 +18,7 @@ COLS = [("mIoU 0s", "miou/0s"), ("mIoU 1s", "miou/1s"), ("copy 1s", "baseline_co
 
 
 def values(m):
-    s = m["metrics"]
+    s = m["metrics"]  # percent, L2 in m, voxels per sample
     out = []
     for _, key in COLS:
         out.append(s.get(key) if key else None)
@@ -33,7 +35,7 @@ def fmt(v, col):
         return f"{v / 1000:.1f}k"
     if col.startswith("L2"):
         return f"{v:.2f}"
-    return f"{v * 100:+.2f}" if col == "1s - copy" else f"{v * 100:.2f}"
+    return f"{v:+.2f}" if col == "1s - copy" else f"{v:.2f}"
 
 
 def main():
@@ -61,8 +63,8 @@ def main():
         for sd in sorted(os.listdir(d), key=lambda x: int(re.sub(r"\D", "", x) or 0)):
             p = os.path.join(d, sd, "full", "eval", "metrics.json")
             if os.path.isfile(p):
-                with open(p) as f:
-                    rows.append((sd.replace("seed", ""), values(json.load(f))))
+                m = metrics_json.load_or_exit(p, "sweep_table.py")
+                rows.append((sd.replace("seed", ""), values(m)))
         for seed, v in rows:
             lines.append(f"| `{name}` | {seed} | " + " | ".join(fmt(x, c) for x, (c, _) in zip(v, COLS)) + " |")
         if len(rows) > 1:
@@ -75,6 +77,8 @@ def main():
         sys.exit(f"sweep_table.py: no finished run under {a.dir}")
     legend = ["", "Runs (overrides on top of the base config):", ""]
     legend += [f"- `{n}`: {sets.get(n) or '(none)'}" for n in order]
+    legend += ["", "mIoU / IoU in %, `1s - copy` in percentage points, pred vox = predicted occupied voxels per sample "
+               "at 1 s, L2 avg in m (ST-P3, mean of 1/2/3 s)."]
     text = "\n".join(lines + legend) + "\n"
     if a.out:
         with open(a.out, "w") as f:

@@ -40,11 +40,13 @@ void add_loader_options(CLI::App& app, BenchArgs& a) {
       ->capture_default_str()->check(CLI::IsMember({"on", "off", "auto"}));
   app.add_flag("--test-transform", a.test_transform, "[loader] the test transform instead of training augmentation");
   app.add_flag("!--worker-omp-teams", a.loader.single_threaded_workers,
-               "[loader] let every worker thread open OpenMP teams of all cores (the loader before session 6; comparison)");
+               "[loader] let every worker thread open OpenMP teams of all cores (instead of one thread each; for "
+               "comparison)");
   app.add_flag("--scalar-resize", a.loader.scalar_resize,
-               "[loader] run the loader on the scalar resize passes (the loader before session 8; comparison)");
+               "[loader] run the loader on the scalar resize passes instead of the AVX2 ones (for comparison)");
   app.add_flag("--reference-gt", a.loader.reference_gt,
-               "[loader] build the GT point sets with the tensor implementation (the loader before session 11; comparison)");
+               "[loader] build the GT point sets with the tensor reference implementation instead of the loader's "
+               "(for comparison)");
   app.add_option("--extrapolate-cores", a.loader.extrapolate_cores, "[loader] cores of the host to extrapolate to")
       ->capture_default_str()->check(CLI::Range(1, 4096));
 }

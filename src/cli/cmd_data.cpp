@@ -12,6 +12,7 @@
 #include "data/index_cache.h"
 #include "data/npz.h"
 #include "data/occ_gt.h"
+#include "data/table_version.h"
 #include "data/temporal.h"
 
 namespace {
@@ -77,16 +78,22 @@ struct Obj {
 };
 
 struct DataArgs {
-  std::string dataroot, version = "v1.0-trainval", occ_root, token;
+  std::string dataroot, version, occ_root, token;
   int num_frames = 5, num_future = 6, read_gt = 3;
   bool metadata_only = false;
 };
 
-void add_common(CLI::App& app, DataArgs& a) {
+void add_tables(CLI::App& app, DataArgs& a) {
   app.add_option("--dataroot", a.dataroot, "nuScenes root holding <version>/*.json and samples/")->required();
-  app.add_option("--version", a.version, "table folder name (v1.0-trainval, v1.0-mini, v1.0-synth, ...)")
-      ->capture_default_str();
-  app.add_option("--occ-root", a.occ_root, "Occ3D gts/ root (<occ-root>/<scene>/<token>/labels.npz)");
+  app.add_option("--version", a.version,
+                 "table folder under --dataroot (v1.0-trainval, v1.0-mini, v1.0-synth, ...; default: the only "
+                 "v1.0-* folder there)");
+}
+
+void add_common(CLI::App& app, DataArgs& a) {
+  add_tables(app, a);
+  app.add_option("--occ-root", a.occ_root,
+                 "Occ3D gts/ root (<occ-root>/<scene>/<token>/labels.npz; default: <dataroot>/gts when it exists)");
   app.add_option("--num-frames", a.num_frames, "input key frames T (model.num_frames)")->capture_default_str()
       ->check(CLI::Range(1, 16));
   app.add_option("--num-future", a.num_future, "future key frames F")->capture_default_str()->check(CLI::Range(0, 16));
@@ -101,6 +108,7 @@ int run_check(const DataArgs& a) {
   bool ok = true;
   Obj o;
   o.add("dataroot", q(a.dataroot)).add("version", q(a.version)).add("tables_load_seconds", num(load_s));
+  o.add("occ_root", a.occ_root.empty() ? "null" : q(a.occ_root));
   o.add("scenes", std::to_string(t.scenes.size())).add("samples", std::to_string(t.samples.size()));
   o.add("sample_data_records", std::to_string(t.sample_data_records_total));
   o.add("key_frame_sample_data", std::to_string(t.sample_data.size()));
@@ -279,8 +287,11 @@ sw::cli::Register reg{{"data", "Check a nuScenes/Occ3D dataset folder or inspect
                              "check", "Load and validate the tables, count samples, check image and GT files "
                                       "(prints one JSON object; exit 1 when files are missing)");
                          add_common(*check, *args);
-                         check->add_option("--read-gt", args->read_gt, "fully read and validate this many GT files")
-                             ->capture_default_str();
+                         check->add_option("--read-gt", args->read_gt,
+                                           "fully read and validate this many GT files (the others: only that "
+                                           "they exist)")
+                             ->capture_default_str()
+                             ->check(sw::cli::at_least(0));
                          check->add_flag("--metadata-only", args->metadata_only, "only the tables: no file checks");
                          auto* inspect = app.add_subcommand(
                              "inspect", "Print the derived temporal sample of one token as one JSON object");
@@ -289,10 +300,14 @@ sw::cli::Register reg{{"data", "Check a nuScenes/Occ3D dataset folder or inspect
                          auto* index = app.add_subcommand(
                              "index", "Build the binary table index cache (data.cache_index), or time its reload "
                                       "when it is up to date (prints one JSON object)");
-                         add_common(*index, *args);
+                         add_tables(*index, *args);
                          auto cache = std::make_shared<std::string>();
                          index->add_option("--cache", *cache, "cache file (default <dataroot>/<version>/sw_index.bin)");
                          return [args, check, index, cache]() {
+                           args->version = sw::resolve_table_version(args->dataroot, args->version);
+                           // the Occ3D layout keeps the GT next to the tables: check it whenever it is there
+                           const fs::path gts = fs::path(args->dataroot) / "gts";
+                           if (args->occ_root.empty() && fs::is_directory(gts)) args->occ_root = gts.string();
                            if (check->parsed()) return run_check(*args);
                            if (index->parsed()) return run_index(*args, *cache);
                            return run_inspect(*args);

@@ -24,7 +24,9 @@ sw::cli::Register reg{{"eval", "Evaluate a checkpoint: 4D occupancy forecasting 
                          app.add_option("--split", a->run.split, "split to evaluate (default data.val_split)");
                          app.add_option("--out,-o", a->run.out_dir, "output folder for metrics.json and tables")->required();
                          app.add_flag("--save-predictions", a->run.save_predictions,
-                                      "also write Occ3D-format predictions (<out>/predictions/<offset>/<token>.npz)");
+                                      "also write Occ3D-format predictions (<out>/predictions/<offset>/<token>.npz, "
+                                      "for eval-occ and visualize) and <out>/trajectories.json (ego frame, for "
+                                      "eval-plan and visualize)");
                          app.add_option("--max-samples", a->run.max_samples, "evaluate N samples spread evenly over the split (every scene, drive order)");
                          app.add_option("--device", a->device, "cpu, cuda or auto")->capture_default_str();
                          app.add_flag("!--no-progress", a->run.progress, "no progress bar");

@@ -7,13 +7,15 @@
 #include "cli/registry.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "data/table_version.h"
 #include "eval/metric_tables.h"
 #include "eval/plan_eval.h"
 
 namespace {
 
 struct EvalPlanArgs {
-  std::string pred, dataroot, version = "v1.0-trainval", filter, json_out, csv_out, split, checkpoint;
+  std::string pred, dataroot, version, filter, json_out, csv_out, split, checkpoint;
+  std::string frame;  ///< --frame: lidar, ego or "" (the file's header)
   bool admlp_variant = false;
   sw::cli::ConfigOptions cfg;
 };
@@ -22,10 +24,16 @@ sw::cli::Register reg{
     {"eval-plan", "Score predicted ego trajectories: L2 and collision at 1/2/3 s (ST-P3 and UniAD protocols)",
      [](CLI::App& app) -> std::function<int()> {
        auto a = std::make_shared<EvalPlanArgs>();
-       app.add_option("--pred", a->pred, "JSON {token: [[x, y] x 6]}: cumulative positions, current LiDAR frame (m)")
+       app.add_option("--pred", a->pred,
+                      "trajectory file: {\"frame\": \"lidar\"|\"ego\", ..., \"trajectories\": {token: [[x, y] x 6]}} "
+                      "as `eval --save-predictions` writes, or {token: [[x, y] x 6]} with --frame")
            ->required();
+       app.add_option("--frame", a->frame,
+                      "frame of a --pred file that does not name one: lidar (current LiDAR frame, x right, y forward; "
+                      "the reference's output_data.pkl) or ego (current ego frame, x forward, y left)")
+           ->check(CLI::IsMember({"lidar", "ego"}));
        app.add_option("--dataroot", a->dataroot, "nuScenes root (holds <version>/*.json)")->required();
-       app.add_option("--version", a->version, "table folder, e.g. v1.0-trainval")->capture_default_str();
+       app.add_option("--version", a->version, "table folder under --dataroot (default: the only v1.0-* folder there)");
        app.add_option("--filter-tokens", a->filter,
                       "token list (.txt, one per line; e.g. ST-P3 filter_token.txt); default: eval.plan_filter_tokens");
        app.add_flag("--admlp-variant", a->admlp_variant,
@@ -38,15 +46,30 @@ sw::cli::Register reg{
        return [a]() {
          const sw::Config cfg = sw::load_config(a->cfg.paths, a->cfg.overrides);
          const std::string filter_path = a->filter.empty() ? cfg.eval.plan_filter_tokens : a->filter;
-         const auto preds = sw::read_plan_predictions(a->pred);
+         const sw::PlanFile preds = sw::read_plan_file(a->pred);
+         sw::PlanFrame frame = preds.frame;
+         if (!a->frame.empty()) {
+           const sw::PlanFrame given = sw::parse_plan_frame(a->frame, "--frame");
+           if (frame != sw::PlanFrame::kUnknown && frame != given)
+             SW_THROW(sw::ConfigError, "--frame ", a->frame, " contradicts '", a->pred, "', whose header says \"frame\": \"",
+                      sw::plan_frame_name(frame), "\"");
+           frame = given;
+         }
+         if (frame == sw::PlanFrame::kUnknown)
+           SW_THROW(sw::DataError, "'", a->pred, "' does not say which frame its waypoints are in (a file without the "
+                    "header): pass --frame lidar (current LiDAR frame, x right, y forward, as the reference's "
+                    "output_data.pkl) or --frame ego (current ego frame, x forward, y left), or write it as "
+                    "{\"frame\": \"lidar\", \"trajectories\": {<the token map>}} (docs/evaluation.md)");
          const std::vector<std::string> filter =
              filter_path.empty() ? std::vector<std::string>{} : sw::read_token_list(filter_path);
          sw::NuScenesLoadOptions lo;
          lo.annotations = true;
-         const sw::NuScenesTables tables = sw::NuScenesTables::load(a->dataroot, a->version, lo);
+         const sw::NuScenesTables tables = sw::NuScenesTables::load(a->dataroot, sw::resolve_table_version(a->dataroot, a->version), lo);
          sw::PlanningOptions po;
          po.admlp_variant = a->admlp_variant;
-         const sw::PlanEvalReport rep = sw::evaluate_planning(tables, preds, filter, po);
+         const sw::PlanEvalReport rep = sw::evaluate_planning(tables, preds.waypoints, filter, po, frame);
+         if (frame == sw::PlanFrame::kEgo)
+           spdlog::info("eval-plan: ego-frame waypoints mapped into each sample's LiDAR frame (LIDAR_TOP calibration)");
          if (rep.filter_without_pred)
            spdlog::warn("{} of {} filter tokens have no prediction and are skipped (intersection: {} samples)",
                         rep.filter_without_pred, rep.num_filter, rep.result.num_samples);

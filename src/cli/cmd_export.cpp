@@ -30,18 +30,22 @@ sw::cli::Register reg{
        cfg->add_to(app);
        app.add_option("--checkpoint,-k", a->checkpoint, "checkpoint (training or imported)")->required();
        app.add_option("--out,-o", a->out, "output TorchScript file (e.g. model.pt)")->required();
-       app.add_option("--device", a->device, "device the module runs on: cpu or cuda")->capture_default_str();
-       app.add_option("--batch", a->batch, "batch size baked into the module")->capture_default_str();
+       app.add_option("--device", a->device, "device the module runs on (the module is device-specific)")
+           ->capture_default_str()
+           ->check(CLI::IsMember({"cpu", "cuda"}));
+       app.add_option("--batch", a->batch, "batch size baked into the module")
+           ->capture_default_str()
+           ->check(sw::cli::positive());
        app.add_flag("--verify", a->verify,
                     "run the saved module and the eager model on the same random inputs and compare");
        app.add_option("--bench", a->bench,
-                      "after --verify: time N runs each of the eager path and the saved module (ms per run)");
+                      "after --verify: time N runs each of the eager path and the saved module (ms per run)")
+           ->check(sw::cli::at_least(0));
        app.add_option("--save-io", a->save_io,
                       "write those inputs and the eager outputs (torch.load-able dict) for tests/python/check_exported.py");
        return [cfg, a]() {
          sw::Config c = sw::load_config(cfg->paths, cfg->overrides);
          const torch::Device dev = sw::parse_device(a->device);
-         SW_CHECK(a->device != "auto", "export: --device must be cpu or cuda (the module is device-specific)");
          auto model = sw::load_inference_model(c, a->checkpoint, torch::kCPU);
          sw::ExportOptions o;
          o.batch = a->batch;

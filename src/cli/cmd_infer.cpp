@@ -6,6 +6,7 @@
 #include "cli/registry.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "data/dataset.h"
 #include "deploy/inference_path.h"
 #include "deploy/scene_stream.h"
 
@@ -34,6 +35,9 @@ sw::cli::Register reg{
          auto overrides = cfg->overrides;
          if (!a->dataroot.empty()) overrides.push_back("data.dataroot=" + a->dataroot);
          sw::Config c = sw::load_config(cfg->paths, overrides);
+         // a wrong scene name fails before the checkpoint is loaded, listing the scenes there are (the tables come
+         // from the index cache, data.cache_index, when the streamer loads them again)
+         sw::require_scene(*sw::load_tables(c.data), a->run.scene);
          auto model = sw::load_inference_model(c, a->checkpoint, sw::parse_device(a->device));
          auto s = sw::infer_scene(model, c, a->run);
          spdlog::info("infer: wrote {} ({} samples)", a->run.out_dir, s.samples);

@@ -1,4 +1,5 @@
-// `sparseworld plot --log <work_dir>/metrics.jsonl --out curves.png`: learning curves as a PNG (OpenCV).
+// `sparseworld plot --log <work_dir>/metrics.jsonl --out curves.png`: learning curves as a PNG (OpenCV), the start
+// of finetuning marked.
 #ifdef SW_HAVE_OPENCV
 #include <iostream>
 
@@ -26,7 +27,10 @@ sw::cli::Register reg{{"plot", "Draw the learning curves of a training log (metr
                            auto titles = sw::plot_learning_curves(a->log, a->out, a->opts);
                            std::cout << "plot: wrote " << a->out << " (" << titles.size() << " panels:";
                            for (const auto& t : titles) std::cout << " [" << t << "]";
-                           std::cout << ")\n";
+                           std::cout << ")";
+                           for (const auto& m : sw::read_phase_marks(a->log))
+                             if (m.major) std::cout << "; marked at step " << m.step << ": " << m.label;
+                           std::cout << "\n";
                            return 0;
                          };
                        }}};

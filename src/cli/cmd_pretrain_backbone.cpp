@@ -21,16 +21,16 @@ sw::cli::Register reg{
        auto json = std::make_shared<std::string>();
        cfg->add_to(app);
        app.add_option("--out", o->out, "checkpoint to write (model/img_backbone.*)")->required();
-       app.add_option("--steps", o->steps, "optimiser steps")->capture_default_str()->check(CLI::PositiveNumber);
-       app.add_option("--batch", o->batch, "images per step")->capture_default_str()->check(CLI::PositiveNumber);
+       app.add_option("--steps", o->steps, "optimiser steps")->capture_default_str()->check(sw::cli::positive());
+       app.add_option("--batch", o->batch, "images per step")->capture_default_str()->check(sw::cli::positive());
        app.add_option("--lr", o->lr, "peak learning rate (AdamW; weight decay train.weight_decay)")
-           ->capture_default_str()->check(CLI::PositiveNumber);
-       app.add_option("--warmup", o->warmup, "linear warm-up steps")->capture_default_str()->check(CLI::NonNegativeNumber);
+           ->capture_default_str()->check(sw::cli::positive());
+       app.add_option("--warmup", o->warmup, "linear warm-up steps")->capture_default_str()->check(sw::cli::at_least(0));
        app.add_option("--device", o->device, "cpu, cuda or auto")->capture_default_str();
        app.add_option("--log-every", o->log_every, "steps between progress lines")->capture_default_str()
-           ->check(CLI::PositiveNumber);
+           ->check(sw::cli::positive());
        app.add_option("--eval-images", o->eval_images, "held-out (data.val_split) images scored at the end; 0 = none")
-           ->capture_default_str()->check(CLI::NonNegativeNumber);
+           ->capture_default_str()->check(sw::cli::at_least(0));
        app.add_flag("!--no-photometric", o->photometric,
                     "no photometric jitter (by default the training images get data.augment's jitter, whatever "
                     "data.augment.photometric says)");

@@ -15,7 +15,9 @@ sw::cli::Register reg{
      [](CLI::App& app) -> std::function<int()> {
        auto opt = std::make_shared<sw::synth::SynthOptions>();
        auto size = std::make_shared<std::string>("352x198");
-       app.add_option("--out", opt->out, "output folder (v1.0-synth/, samples/, gts/)")->capture_default_str();
+       app.add_option("--out", opt->out,
+                      "output folder (v1.0-synth/, samples/, gts/): absent or empty, unless --overwrite")
+           ->capture_default_str();
        app.add_option("--scenes", opt->scenes, "number of scenes")->capture_default_str();
        app.add_option("--samples-per-scene", opt->samples_per_scene, "key frames per scene (0.5 s apart)")
            ->capture_default_str();
@@ -31,6 +33,8 @@ sw::cli::Register reg{
        app.add_flag("!--no-semantic-maps", opt->semantic_maps,
                     "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes pretrain-backbone learns from)");
        app.add_flag("--lidar", opt->lidar_files, "also write samples/LIDAR_TOP/*.pcd.bin (float32 x 5, lidar frame)");
+       app.add_flag("--overwrite", opt->overwrite,
+                    "replace the synthetic world in a non-empty --out (refused if the folder holds anything else)");
        return [opt, size]() {
          int w = 0, h = 0;
          char tail = 0;

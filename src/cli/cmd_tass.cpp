@@ -30,8 +30,9 @@ sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (model-spec
                          auto rows = std::make_shared<int64_t>(10);
                          auto show_caps = std::make_shared<std::string>();
                          show->add_option("--checkpoint", *ckpt, "checkpoint (sparseworld train or import)")->required();
-                         show->add_option("--rows", *rows, "first rows to print")->capture_default_str()->check(
-                             CLI::Range(int64_t{0}, int64_t{1} << 40));
+                         show->add_option("--rows", *rows, "first rows of the assignment to print")
+                             ->capture_default_str()
+                             ->check(sw::cli::at_least(0));
                          show->add_option("--capacities", *show_caps,
                                           "bucket sizes per stamp (default: model.num_query and model.num_fu_query of "
                                           "the checkpoint's config)");

@@ -1,6 +1,4 @@
 // `sparseworld train --config C [--set k=v] [--resume auto|PATH]`
-#include <spdlog/spdlog.h>
-
 #include "cli/registry.h"
 #include "core/config.h"
 #include "train/trainer.h"
@@ -12,7 +10,7 @@ sw::cli::Register reg{{"train", "Train (or resume) a model from a YAML config",
                          auto cfg = std::make_shared<sw::cli::ConfigOptions>();
                          auto o = std::make_shared<sw::TrainOptions>();
                          cfg->add_to(app);
-                         app.add_option("--resume", o->resume, "auto (newest checkpoint in <work_dir>/checkpoints) or a checkpoint path");
+                         app.add_option("--resume", o->resume, "auto (the newest checkpoint in <work_dir>/checkpoints, which latest.pt names) or a checkpoint path");
                          app.add_flag("--allow-config-change", o->allow_config_change,
                                       "resume even though the config differs from the checkpoint's");
                          app.add_option("--device", o->device, "cpu, cuda or auto")->capture_default_str();
@@ -20,10 +18,8 @@ sw::cli::Register reg{{"train", "Train (or resume) a model from a YAML config",
                          app.add_flag("!--no-progress", o->progress, "no progress bar");
                          return [cfg, o]() {
                            sw::Config c = sw::load_config(cfg->paths, cfg->overrides);
-                           auto r = sw::train(c, *o);
-                           spdlog::info("train: done: {} epoch(s), {} steps, {} skipped, last checkpoint {}", r.epochs_done,
-                                        r.global_step, r.skipped_steps, r.last_checkpoint);
-                           return r.interrupted ? 130 : 0;
+                           // train() ends with the line that says what was done and names the last checkpoint
+                           return sw::train(c, *o).interrupted ? 130 : 0;
                          };
                        }}};
 

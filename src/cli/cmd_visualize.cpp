@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "cli/registry.h"
+#include "data/table_version.h"
 #include "viz/visualize.h"
 
 namespace {
@@ -38,8 +39,9 @@ sw::cli::Register reg{
        app.add_flag("!--no-cameras", o->cameras, "skip the camera pictures");
        app.add_flag("!--no-gif", o->gif, "skip the animation");
        app.add_option("--max-samples", o->max_samples, "only the first N samples (drive order)")
-           ->check(CLI::NonNegativeNumber);
+           ->check(sw::cli::at_least(0));
        return [o]() {
+         o->version = sw::resolve_table_version(o->dataroot, o->version);
          const sw::viz::VisualizeResult r = sw::viz::visualize_predictions(*o);
          for (const auto& p : r.bev_pngs) std::cout << p << "\n";
          for (const auto& p : r.camera_pngs) std::cout << p << "\n";

@@ -1,5 +1,5 @@
-// `sparseworld <subcommand>`: the only place that catches exceptions. Exit codes: 0 success,
-// 1 runtime/data error, 2 configuration or usage error.
+// `sparseworld <subcommand>`: the only place that catches exceptions. Exit codes (README, "The sparseworld
+// program"): 0 success, 1 data or runtime error, 2 usage or configuration error.
 #include <algorithm>
 #include <iostream>
 
@@ -12,9 +12,12 @@
 int main(int argc, char** argv) {
   sw::install_cpu_caching_allocator();
   CLI::App app{"SparseWorld: 4D occupancy world model (training, evaluation, export)", "sparseworld"};
+  app.formatter(std::make_shared<sw::cli::HelpFormatter>());  // inherited by every subcommand added below
   app.require_subcommand(1);
+  app.fallthrough();  // program options (--log-level) are accepted after the subcommand too; inherited
   std::string log_level = "info";
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off (before or after the subcommand)")
+      ->capture_default_str();
   app.set_version_flag("--version", std::string("sparseworld " SW_VERSION " (LibTorch ") + sw::compat::torch_version() + ")");
 
   auto& cmds = sw::cli::commands();
@@ -24,6 +27,17 @@ int main(int argc, char** argv) {
     CLI::App* sub = app.add_subcommand(c.name, c.help);
     auto run = c.setup(*sub);
     sub->callback([&action, run] { action = run; });
+  }
+  if (argc == 1) {  // a bare `sparseworld`: the list of subcommands
+    std::cout << app.help();
+    return 2;
+  }
+  // CLI11 reports a mistyped subcommand as "A subcommand is required" or as an unexpected argument; name the word
+  // and the closest subcommand instead
+  const std::string word_error = sw::cli::subcommand_error(app, std::vector<std::string>(argv + 1, argv + argc));
+  if (!word_error.empty()) {
+    std::cerr << "sparseworld: error: " << word_error << std::endl;
+    return 2;
   }
   try {
     app.parse(argc, argv);
@@ -39,6 +53,7 @@ int main(int argc, char** argv) {
   }
   try {
     sw::log::init(log_level, 0);
+    sw::log::route_torch_warnings();  // before any LibTorch work of the command
     return action ? action() : 0;
   } catch (const sw::ConfigError& e) {
     std::cerr << "sparseworld: error: " << e.what() << std::endl;

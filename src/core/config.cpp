@@ -137,6 +137,7 @@ Config decode_config(const MergedYaml& merged) {
   cfg::Decoder d(merged.root, "", merged.origins);
   c.visit(d);
   d.finish();
+  d.throw_if_issues();  // every problem of the tree in one message
   return c;
 }
 

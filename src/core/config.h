@@ -44,7 +44,8 @@ MergedYaml load_yaml_with_bases(const std::string& path);
 /// Apply "a.b.c=value" overrides (value parsed as YAML: scalars and [lists]).
 void apply_overrides(MergedYaml& merged, const std::vector<std::string>& overrides);
 
-/// Decode a merged tree into a Config (type, range and unknown-key checks).
+/// Decode a merged tree into a Config (type, range and unknown-key checks). Throws one ConfigError listing every
+/// problem of the tree, each with its file:line (or --set), key and value, in file and line order.
 Config decode_config(const MergedYaml& merged);
 
 /// load_yaml_with_bases + apply_overrides + decode_config. `path` may be empty (pure defaults).

@@ -36,6 +36,10 @@ inline Bounds between(double lo, double hi) { return {lo, hi}; }
 inline Bounds at_least(double lo) { return {lo, std::numeric_limits<double>::infinity()}; }
 inline Bounds positive() { return {std::numeric_limits<double>::min(), std::numeric_limits<double>::infinity()}; }
 
+/// The bounds as a person reads them: "> 0", ">= 0", "<= 4", "[0, 1]" (positive()'s lower bound, the smallest
+/// double, reads as an exclusive 0).
+std::string bounds_text(Bounds b);
+
 /// Where each dotted key of a merged YAML tree came from ("configs/tiny.yaml:12" or "--set").
 using Origins = std::map<std::string, std::string>;
 
@@ -82,52 +86,101 @@ template <class S>
 struct HasValidate<S, std::void_t<decltype(std::declval<const S&>().validate(std::string()))>> : std::true_type {};
 
 // ---- decoding ---------------------------------------------------------------------------------
+/// One problem found while decoding: where the key came from ("configs/tiny.yaml:12", "--set k=v" or "") and
+/// the message ("config key 'model.dropout': ...").
+struct Issue {
+  std::string origin, message;
+};
+
+/// Decodes a mapping into a struct. A bad key does not stop the decoding: every problem of the tree is collected
+/// (sections whose keys failed skip their cross-field validate()), and throw_if_issues() reports them all at once.
 class Decoder {
  public:
-  Decoder(const YAML::Node& node, std::string prefix, const Origins& origins)
-      : node_(node), prefix_(std::move(prefix)), origins_(origins) {}
+  /// `issues`: where nested decoders collect; null for a top-level decoder (it keeps its own list).
+  Decoder(const YAML::Node& node, std::string prefix, const Origins& origins, std::vector<Issue>* issues = nullptr)
+      : node_(node), prefix_(std::move(prefix)), origins_(origins), issues_(issues ? issues : &own_issues_) {}
+  Decoder(const Decoder&) = delete;
+  Decoder& operator=(const Decoder&) = delete;
 
   template <class T>
   void field(const char* key, T& value, const char* help, Bounds bounds = {}) {
     known_.emplace_back(key);
     const YAML::Node n = lookup(key);
     if (!n) return;
-    decode(n, value, full(key));
-    check_bounds(value, bounds, full(key));
+    try {
+      T tmp = value;
+      decode(n, tmp, full(key));
+      check_bounds(tmp, bounds, full(key));
+      value = std::move(tmp);
+    } catch (const Rejected&) {
+    }
   }
 
   void choice(const char* key, std::string& value, const std::vector<std::string>& choices, const char* help) {
     known_.emplace_back(key);
     const YAML::Node n = lookup(key);
     if (!n) return;
-    decode(n, value, full(key));
-    for (const auto& c : choices)
-      if (c == value) return;
-    std::string hint = closest_match(value, choices);
-    fail(full(key), "'" + value + "' is not one of {" + join(choices, ", ") + "}" +
-                        (hint.empty() ? "" : "; did you mean '" + hint + "'?"));
+    try {
+      std::string tmp;
+      decode(n, tmp, full(key));
+      for (const auto& c : choices)
+        if (c == tmp) {
+          value = tmp;
+          return;
+        }
+      std::string hint = closest_match(tmp, choices);
+      fail(full(key), "'" + tmp + "' is not one of {" + join(choices, ", ") + "}" +
+                          (hint.empty() ? "" : "; did you mean '" + hint + "'?"));
+    } catch (const Rejected&) {
+    }
   }
 
   template <class S>
   void section(const char* key, S& sub, const char* help) {
     known_.emplace_back(key);
     const YAML::Node n = lookup(key);
+    const size_t before = issues_->size();
     if (n && !n.IsNull()) {
-      if (!n.IsMap()) fail(full(key), "expected a mapping (section), got " + describe(n));
-      Decoder d(n, full(key), origins_);
+      if (!n.IsMap()) {
+        record(full(key), "expected a mapping (section), got " + describe(n));
+        return;
+      }
+      Decoder d(n, full(key), origins_, issues_);
       sub.visit(d);
       d.finish();
     }
-    if constexpr (HasValidate<S>::value) sub.validate(full(key));
+    // cross-field checks only on a section whose keys all decoded (else they report the defaults kept)
+    if constexpr (HasValidate<S>::value) {
+      if (issues_->size() == before) {
+        try {
+          sub.validate(full(key));
+        } catch (const ConfigError& e) {
+          record_message(e.what());
+        }
+      }
+    }
   }
 
-  /// Reject keys of this mapping that the schema does not know.
-  void finish() const;
+  /// Record keys of this mapping that the schema does not know.
+  void finish();
 
-  /// Throw a ConfigError naming the origin (file:line or --set), the key and the problem.
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+  /// Throw one ConfigError listing every collected issue (in file and line order), if there are any.
+  void throw_if_issues() const;
+
+  const std::vector<Issue>& issues() const { return *issues_; }
+
+  /// Record a ConfigError naming the origin (file:line or --set), the key and the problem, and abandon the key
+  /// being decoded.
+  [[noreturn]] void fail(const std::string& key, const std::string& what);
 
  private:
+  struct Rejected {};  ///< thrown by fail() to abandon one key; caught in field() and choice()
+
+  void record(const std::string& key, const std::string& what);
+  /// A message of the form "config key 'a.b': ..." (as validate() throws it), with the origin of a.b.
+  void record_message(const std::string& message);
+  std::string origin_of(const std::string& key) const;
+
   /// The value under `key`, or an invalid node (operator! true) when absent; never inserts.
   YAML::Node lookup(const char* key) const {
     if (node_ && node_.IsMap())
@@ -140,7 +193,7 @@ class Decoder {
   static std::string describe(const YAML::Node& n);
 
   template <class T>
-  void decode(const YAML::Node& n, T& out, const std::string& key) const {
+  void decode(const YAML::Node& n, T& out, const std::string& key) {
     if constexpr (IsVector<T>::value) {
       if (!n.IsSequence()) fail(key, "expected " + type_name<T>() + ", got " + describe(n));
       T tmp;
@@ -161,7 +214,7 @@ class Decoder {
   }
 
   template <class T>
-  void check_bounds(const T& value, Bounds b, const std::string& key) const {
+  void check_bounds(const T& value, Bounds b, const std::string& key) {
     if (!b.any()) return;
     if constexpr (IsVector<T>::value) {
       for (size_t i = 0; i < value.size(); ++i) check_one(as_number(value[i]), b, key + "[" + std::to_string(i) + "]");
@@ -169,11 +222,13 @@ class Decoder {
       check_one(as_number(value), b, key);
     }
   }
-  void check_one(double v, Bounds b, const std::string& key) const;
+  void check_one(double v, Bounds b, const std::string& key);
 
   YAML::Node node_;
   std::string prefix_;
   const Origins& origins_;
+  std::vector<Issue> own_issues_;
+  std::vector<Issue>* issues_;
   std::vector<std::string> known_;
 };
 
@@ -212,12 +267,7 @@ class Documenter {
   explicit Documenter(std::vector<KeyDoc>& out, std::string prefix = "") : out_(out), prefix_(std::move(prefix)) {}
   template <class T>
   void field(const char* key, const T& value, const char* help, Bounds b = {}) {
-    std::string c;
-    if (b.any()) {
-      c = "[" + (std::isfinite(b.lo) ? format_double(b.lo) : std::string("-inf")) + ", " +
-          (std::isfinite(b.hi) ? format_double(b.hi) : std::string("inf")) + "]";
-    }
-    out_.push_back({full(key), type_name<T>(), value_text(value), help, c});
+    out_.push_back({full(key), type_name<T>(), value_text(value), help, b.any() ? bounds_text(b) : std::string()});
   }
   void choice(const char* key, const std::string& value, const std::vector<std::string>& choices, const char* help) {
     out_.push_back({full(key), "choice", value, help, "{" + join(choices, ", ") + "}"});

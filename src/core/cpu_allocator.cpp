@@ -8,6 +8,7 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
@@ -25,18 +26,27 @@ namespace {
 
 constexpr size_t kGranule = size_t(2) << 20;  // 2 MB: huge-page size, and the size-class step
 
-// Blocks are identified by their data pointer alone (data == context, raw_deleter() works): oneDNN and other
-// LibTorch internals use the raw_allocate / raw_deallocate interface, which requires that.
+// LibTorch's raw interface (raw_allocate / raw_deallocate, through which oneDNN / ideep allocate their tensors and
+// scratch buffers) works only if every DataPtr has data == context and carries the deleter raw_deleter() returns
+// (c10/core/Allocator.h). So blocks are identified by their data pointer alone, and every DataPtr handed out, the
+// forwarded small ones included, carries `release`, which tells the two kinds apart by looking the pointer up.
 class CachingCpuAllocator final : public c10::Allocator {
  public:
   CachingCpuAllocator(c10::Allocator* fallback, size_t max_cached, size_t min_block)
-      : fallback_(fallback), max_cached_(max_cached), min_block_(min_block) {}
+      : fallback_(fallback),
+        fallback_raw_deleter_(fallback->raw_deleter()),
+        max_cached_(max_cached),
+        min_block_(min_block) {}
 
   c10::DataPtr allocate(size_t n) SW_ALLOCATOR_ALLOCATE_CONST override {
     if (n < min_block_ || !enabled_.load(std::memory_order_relaxed)) {
       // no lock on this path: every small tensor of every loader worker passes here
       small_allocs_.fetch_add(1, std::memory_order_relaxed);
-      return fallback_->allocate(n);
+      c10::DataPtr d = fallback_->allocate(n);
+      // a fallback without the raw interface keeps its own DataPtr (and raw_deleter() says null, as it would)
+      if (!fallback_raw_deleter_ || d.get() != d.get_context()) return d;
+      void* p = d.release_context();
+      return c10::DataPtr(p, p, &CachingCpuAllocator::release, c10::Device(c10::DeviceType::CPU));
     }
     const size_t size = (n + kGranule - 1) / kGranule * kGranule;
     void* p = take(size);
@@ -53,14 +63,17 @@ class CachingCpuAllocator final : public c10::Allocator {
 #endif
       std::lock_guard<std::mutex> lock(mu_);
       ++stats_.fresh_allocs;
-      in_use_[p] = size;
+      mark_in_use(p, size);
       stats_.in_use_bytes += size;
       stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.in_use_bytes + stats_.cached_bytes);
     }
     return c10::DataPtr(p, p, &CachingCpuAllocator::release, c10::Device(c10::DeviceType::CPU));
   }
 
-  c10::DeleterFnPtr raw_deleter() const override { return &CachingCpuAllocator::release; }
+  // The same function for every DataPtr of allocate(), as the raw interface requires.
+  c10::DeleterFnPtr raw_deleter() const override {
+    return fallback_raw_deleter_ ? &CachingCpuAllocator::release : nullptr;
+  }
 
 #if SW_ALLOCATOR_NEEDS_COPY_DATA
   void copy_data(void* dest, const void* src, std::size_t count) const override { std::memcpy(dest, src, count); }
@@ -104,23 +117,47 @@ class CachingCpuAllocator final : public c10::Allocator {
     ++stats_.cached_allocs;
     stats_.cached_bytes -= got;
     stats_.in_use_bytes += got;
-    in_use_[p] = got;
+    mark_in_use(p, got);
     return p;
   }
 
+  // Large blocks in use, sharded by address so that freeing a small block (a lookup that finds nothing) rarely
+  // waits for another thread. Lock order: mu_ before a shard's lock.
+  struct Shard {
+    std::mutex mu;
+    std::unordered_map<void*, size_t> blocks;
+  };
+  static constexpr size_t kShards = 64;
+  Shard& shard_of(void* p) const {
+    const auto a = reinterpret_cast<uintptr_t>(p);
+    return shards_[((a >> 12) ^ (a >> 21)) % kShards];  // large blocks are page aligned
+  }
+  void mark_in_use(void* p, size_t size) const {
+    Shard& sh = shard_of(p);
+    std::lock_guard<std::mutex> lock(sh.mu);
+    sh.blocks[p] = size;
+  }
+  // The size of large block `p` (0: not one of ours), which is no longer marked in use.
+  size_t unmark_in_use(void* p) const {
+    Shard& sh = shard_of(p);
+    std::lock_guard<std::mutex> lock(sh.mu);
+    auto it = sh.blocks.find(p);
+    if (it == sh.blocks.end()) return 0;
+    const size_t size = it->second;
+    sh.blocks.erase(it);
+    return size;
+  }
+
   void give_back(void* p) const {
-    size_t size = 0;
+    if (!p) return;
+    const size_t size = unmark_in_use(p);
+    if (size == 0) {
+      // a block of the fallback allocator: a small one, one made while caching was off, or one from before install
+      if (fallback_raw_deleter_) fallback_raw_deleter_(p);
+      return;
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
-      auto it = in_use_.find(p);
-      if (it == in_use_.end()) {
-        // not ours: a small block of the fallback allocator (raw interface)
-        c10::DeleterFnPtr del = fallback_->raw_deleter();
-        if (del) del(p);
-        return;
-      }
-      size = it->second;
-      in_use_.erase(it);
       stats_.in_use_bytes -= size;
       if (enabled_.load(std::memory_order_relaxed) && stats_.cached_bytes + size <= max_cached_) {
         stats_.cached_bytes += size;
@@ -132,11 +169,12 @@ class CachingCpuAllocator final : public c10::Allocator {
   }
 
   c10::Allocator* fallback_;
+  c10::DeleterFnPtr fallback_raw_deleter_;  // null: the fallback has no raw interface, so neither has this one
   size_t max_cached_;
   size_t min_block_;
   mutable std::mutex mu_;
   mutable std::map<size_t, std::vector<void*>> free_;
-  mutable std::unordered_map<void*, size_t> in_use_;
+  mutable std::array<Shard, kShards> shards_;
   mutable CpuAllocatorStats stats_;  // small_allocs lives in small_allocs_
   mutable std::atomic<uint64_t> small_allocs_{0};
 };

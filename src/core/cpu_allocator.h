@@ -5,6 +5,9 @@
 // CI VM: a 44 MB tensor costs 0.22 s to allocate and touch, 0.004 s to reuse), which made one voxelisation
 // (a few 200x200x16x17 volumes) take seconds. Blocks >= `min_block_bytes` are kept after release (size
 // classes rounded to 2 MB, huge-page advised) and handed out again; smaller ones go to c10's default allocator.
+// It supports LibTorch's raw interface (raw_allocate / raw_deallocate, used by oneDNN / ideep for mkldnn tensors
+// and convolution scratch): every DataPtr it returns, forwarded ones included, has data == context and carries
+// raw_deleter().
 //
 // Install once, before the first tensor (CLI main and test main do it). Set SW_CPU_ALLOCATOR=default in the
 // environment to keep c10's allocator (e.g. to compare, or under a memory checker).

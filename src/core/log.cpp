@@ -6,11 +6,27 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/torch_compat.h"
 
 namespace sw::log {
 namespace {
 int g_rank = 0;
 spdlog::level::level_enum g_level = spdlog::level::info;
+
+// LibTorch warnings about LibTorch, not about the run (matched as substrings of the message)
+constexpr const char* kTorchNotices[] = {
+    "scatter_reduce() is in beta",  // LibTorch 1.13, once per process: the voxelisation's amax scatter
+};
+
+void torch_warning_to_log(const char* file, uint32_t line, const std::string& msg) {
+  for (const char* notice : kTorchNotices) {
+    if (msg.find(notice) != std::string::npos) {
+      spdlog::debug("LibTorch: {} ({}:{})", msg, file, line);
+      return;
+    }
+  }
+  spdlog::warn("LibTorch: {}", msg);
+}
 }  // namespace
 
 void init(const std::string& level, int rank) {
@@ -41,5 +57,7 @@ void add_file(const std::string& path) {
 }
 
 int rank() { return g_rank; }
+
+void route_torch_warnings() { compat::set_torch_warning_sink(&torch_warning_to_log); }
 
 }  // namespace sw::log

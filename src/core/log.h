@@ -15,4 +15,9 @@ void add_file(const std::string& path);
 
 int rank();
 
+/// Route LibTorch's warnings (TORCH_WARN) raised on the calling thread to this logger: notices about LibTorch
+/// itself that a user cannot act on (e.g. "scatter_reduce() is in beta") at debug level, the others as warnings.
+/// main() calls it once, before the command runs.
+void route_torch_warnings();
+
 }  // namespace sw::log

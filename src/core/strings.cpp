@@ -1,6 +1,7 @@
 #include "core/strings.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstdint>
@@ -67,6 +68,16 @@ std::string format_double(double v) {
   // keep it recognisably a float in YAML ("1.0", not "1")
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
+}
+
+std::string readable_number(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  if (v == std::floor(v) && std::fabs(v) < 1e15) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%.0f", v == 0 ? 0.0 : v);  // no "-0"
+    return buf;
+  }
+  return format_double(v);
 }
 
 std::string fnv1a_hex(std::string_view data) {

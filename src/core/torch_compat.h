@@ -156,3 +156,43 @@ inline void foreach_mul_(at::TensorList tensors, const at::Tensor& factor) {
 }
 
 }  // namespace sw::compat
+
+#include <c10/util/Exception.h>
+
+#include <cstdint>
+
+namespace sw::compat {
+
+/// Receives one LibTorch warning (TORCH_WARN): the source file and line inside LibTorch, and the message.
+using TorchWarningSink = void (*)(const char* file, uint32_t line, const std::string& msg);
+
+namespace detail {
+/// 2.0 replaced the handler's (location, message, verbatim) arguments by one c10::Warning object and moved
+/// set_warning_handler from namespace c10::Warning (now that class) to c10::WarningUtils.
+class SinkWarningHandler : public c10::WarningHandler {
+ public:
+  TorchWarningSink sink = nullptr;
+#if SW_TORCH_VERSION_AT_LEAST(2, 0)
+  void process(const c10::Warning& w) override { sink(w.source_location().file, w.source_location().line, w.msg()); }
+#else
+  void process(const c10::SourceLocation& loc, const std::string& msg, const bool /*verbatim*/) override {
+    sink(loc.file, loc.line, msg);
+  }
+#endif
+};
+}  // namespace detail
+
+/// Sends the LibTorch warnings raised on the calling thread to `sink` instead of LibTorch's default handler (stderr;
+/// through glog where LibTorch is built with it, whose first line is "Logging before InitGoogleLogging()"). c10 keeps
+/// one handler per thread: threads started elsewhere keep the default.
+inline void set_torch_warning_sink(TorchWarningSink sink) {
+  static detail::SinkWarningHandler handler;
+  handler.sink = sink;
+#if SW_TORCH_VERSION_AT_LEAST(2, 0)
+  c10::WarningUtils::set_warning_handler(&handler);
+#else
+  c10::Warning::set_warning_handler(&handler);
+#endif
+}
+
+}  // namespace sw::compat

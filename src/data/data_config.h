@@ -15,6 +15,7 @@ struct AugmentConfig {
   std::vector<double> contrast_range = {0.5, 1.5};    ///< photometric: x *= U(lo, hi)
   std::vector<double> saturation_range = {0.5, 1.5};  ///< photometric: S *= U(lo, hi)
   double hue_delta = 18;                          ///< photometric: H += U(-d, d) degrees
+  bool resize_lim_mismatch_ok = false;            ///< the test scale outside resize_lim is deliberate: no warning
 
   template <class V> void visit(V& v) {
     v.field("resize_lim", resize_lim, "training resize range [lo, hi] of the scale r", cfg::between(0.01, 10));
@@ -27,6 +28,8 @@ struct AugmentConfig {
     v.field("saturation_range", saturation_range, "photometric: saturation factor U(lo, hi), p = 0.5",
             cfg::between(0, 10));
     v.field("hue_delta", hue_delta, "photometric: hue shift U(-d, d) in degrees, p = 0.5", cfg::between(0, 180));
+    v.field("resize_lim_mismatch_ok", resize_lim_mismatch_ok,
+            "the test-time scale lies outside resize_lim on purpose: train logs it at debug level, not as a warning");
   }
   void validate(const std::string& path) const {
     if (resize_lim.size() != 2 || resize_lim[0] > resize_lim[1])

@@ -10,10 +10,12 @@
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
+#include "core/strings.h"
 #include "data/index_cache.h"
 #include "data/npz.h"
 #include "data/occ_gt.h"
 #include "data/photometric.h"
+#include "data/table_version.h"
 
 namespace sw {
 
@@ -71,7 +73,33 @@ std::vector<int32_t> resolve_split(const NuScenesTables& t, const std::string& s
 }
 
 std::shared_ptr<const NuScenesTables> load_tables(const DataConfig& cfg) {
+  std::error_code ec;
+  if (!fs::is_directory(fs::path(cfg.dataroot) / cfg.version, ec)) {
+    const std::vector<std::string> found = table_versions(cfg.dataroot);
+    SW_THROW(DataError, (fs::path(cfg.dataroot) / cfg.version).string(),
+             ": nuScenes table folder not found (data.dataroot='", cfg.dataroot, "', data.version='", cfg.version,
+             "'; the data root ",
+             !fs::is_directory(cfg.dataroot, ec) ? "is not a folder"
+             : found.empty()                     ? "has no v1.0-* table folder"
+                                                 : "has " + join(found, ", "),
+             ")");
+  }
   return std::make_shared<NuScenesTables>(load_tables_cached(cfg.dataroot, cfg.version, cfg.cache_index));
+}
+
+int32_t require_scene(const NuScenesTables& t, const std::string& name) {
+  const int32_t s = t.find_scene_by_name(name);
+  if (s >= 0) return s;
+  std::vector<std::string> names;
+  for (const auto& sc : t.scenes) names.push_back(sc.name);
+  const std::string hint = closest_match(name, names);
+  constexpr size_t kListed = 12;  // nuScenes trainval has 850 scenes
+  const std::vector<std::string> listed(names.begin(),
+                                       names.begin() + static_cast<std::ptrdiff_t>(std::min(kListed, names.size())));
+  SW_THROW(DataError, "scene '", name, "' is not in ", t.dataroot, "/", t.version,
+           hint.empty() ? std::string() : "; did you mean '" + hint + "'?", " (", names.size(),
+           names.size() == 1 ? " scene: " : " scenes: ", join(listed, ", "), names.size() > kListed ? ", ..." : "",
+           ")");
 }
 
 std::string occ_path(const std::string& occ_root, const std::string& scene, const std::string& token) {

@@ -32,7 +32,12 @@ struct SampleLoadOptions {
 };
 
 /// The tables of data.dataroot / data.version, through the binary index cache when data.cache_index is on.
+/// DataError listing the table folders that exist when data.version is not one of them.
 std::shared_ptr<const NuScenesTables> load_tables(const DataConfig& cfg);
+
+/// The index of the scene named `name` (scene.json 'name'); DataError naming the tables and listing their scenes
+/// (the closest name suggested) when there is none.
+int32_t require_scene(const NuScenesTables& t, const std::string& name);
 
 /// Path of the Occ3D GT of a sample.
 std::string occ_path(const std::string& occ_root, const std::string& scene, const std::string& token);

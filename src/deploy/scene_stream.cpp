@@ -6,13 +6,14 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
-#include <sstream>
 
 #include "core/error.h"
 #include "data/image.h"
 #include "data/npz.h"
 #include "data/temporal.h"
+#include "eval/plan_eval.h"
 
 namespace sw {
 namespace fs = std::filesystem;
@@ -122,12 +123,13 @@ torch::Tensor waypoints_lidar_to_ego(const torch::Tensor& waypoints_lidar, const
   SW_CHECK(waypoints_lidar.dim() == 2 && waypoints_lidar.size(1) == 2 && ego2lidar.sizes() == torch::IntArrayRef({4, 4}),
            "waypoints_lidar_to_ego: expected (F, 2) and (4, 4), got ", waypoints_lidar.sizes(), " and ",
            ego2lidar.sizes());
-  const auto lidar2ego = torch::inverse(ego2lidar.to(torch::kFloat64));
-  const int64_t f = waypoints_lidar.size(0);
-  auto hom = torch::cat({waypoints_lidar.to(torch::kFloat64), torch::zeros({f, 1}, torch::kFloat64),
-                         torch::ones({f, 1}, torch::kFloat64)},
-                        1);  // (F, 4), z = 0 in the LiDAR frame
-  return torch::matmul(hom, lidar2ego.t()).narrow(1, 0, 2).to(torch::kFloat32);
+  // the one LiDAR -> ego conversion of the trajectory files (evaluate_model uses it too), inverted in double
+  const auto e = ego2lidar.to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto a = e.accessor<double, 2>();
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = a[r][c];
+  return plan_lidar_to_ego(waypoints_lidar, m.inverse());
 }
 
 void write_sample_outputs(const std::string& out_dir, const StreamSampleResult& r) {
@@ -150,18 +152,12 @@ InferSummary infer_scene(SparseWorld& model, const Config& cfg, const InferOptio
   fs::create_directories(o.out_dir);
   std::ofstream lat(fs::path(o.out_dir) / "latency.csv");
   lat << "token,backbone_ms,head_ms,total_ms\n";
-  std::ostringstream traj;
-  traj << "{";
+  std::map<std::string, torch::Tensor> plans;  // token -> (F, 2) current ego frame (trajectories.json)
   InferSummary sum;
   for (size_t i = 0; i < samples.size(); ++i) {
     auto r = streamer.step(samples[i]);
     if (o.write_predictions) write_sample_outputs(o.out_dir, r);
-    const auto wp = waypoints_lidar_to_ego(r.result.trajectory[0], r.ego2lidar);
-    traj << (i ? ",\n " : "\n ") << "\"" << r.token << "\": [";
-    traj.precision(6);
-    for (int64_t k = 0; k < wp.size(0); ++k)
-      traj << (k ? ", " : "") << "[" << wp[k][0].item<float>() << ", " << wp[k][1].item<float>() << "]";
-    traj << "]";
+    plans[r.token] = waypoints_lidar_to_ego(r.result.trajectory[0], r.ego2lidar);
     lat << r.token << "," << r.backbone_ms << "," << r.head_ms << "," << r.total_ms << "\n";
     spdlog::info("infer {}/{} {}: backbone {:.1f} ms ({} new frame{}), head {:.1f} ms, total {:.1f} ms (load {:.1f} ms)",
                  i + 1, samples.size(), r.token, r.backbone_ms, r.frames_computed, r.frames_computed == 1 ? "" : "s",
@@ -172,8 +168,8 @@ InferSummary infer_scene(SparseWorld& model, const Config& cfg, const InferOptio
     sum.mean_head_ms += r.head_ms;
     sum.mean_total_ms += r.total_ms;
   }
-  traj << "\n}\n";
-  std::ofstream(fs::path(o.out_dir) / "trajectories.json") << traj.str();
+  // the header says the frame, so eval-plan scores the file without --frame (docs/evaluation.md)
+  write_plan_file((fs::path(o.out_dir) / "trajectories.json").string(), plans, PlanFrame::kEgo);
   const double n = static_cast<double>(sum.samples);
   sum.mean_backbone_ms /= n;
   sum.mean_head_ms /= n;

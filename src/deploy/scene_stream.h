@@ -9,9 +9,11 @@
 // Output folder:
 //   predictions/<k>/<sample_token>.npz   Occ3D format (semantics uint8 200x200x16, mask_lidar / mask_camera all
 //                                        ones), k = 0..F horizon index (0 = current, k = key frame c+k in its ego frame)
-//   trajectories.json                    {"<sample_token>": [[x, y] x F]} cumulative waypoints, current EGO frame
-//                                        (x forward, y left), metres (the model plans in the LiDAR frame;
-//                                        converted with the sample's lidar2ego)
+//   trajectories.json                    {"frame": "ego", "units": "m", "waypoints": "cumulative", "step_s": 0.5,
+//                                         "trajectories": {"<sample_token>": [[x, y] x F]}}: cumulative waypoints
+//                                        in the current EGO frame (x forward, y left), metres (the model plans in
+//                                        the LiDAR frame; converted with the sample's lidar2ego). The trajectory
+//                                        file of eval/plan_eval.h: `eval-plan --pred` and `visualize` read it
 //   latency.csv                          token,backbone_ms,head_ms,total_ms (compute only, no disk I/O)
 #pragma once
 #include <torch/torch.h>
@@ -86,7 +88,8 @@ InferSummary infer_scene(SparseWorld& model, const Config& cfg, const InferOptio
 /// Occ3D-format prediction files and trajectories of one sample (the layout above).
 void write_sample_outputs(const std::string& out_dir, const StreamSampleResult& r);
 
-/// Cumulative LiDAR-frame waypoints (F, 2) -> current ego frame (F, 2) with ego2lidar (4, 4) (z = 0 in LiDAR).
+/// Cumulative LiDAR-frame waypoints (F, 2) -> current ego frame (F, 2) with ego2lidar (4, 4) (z = 0 in LiDAR):
+/// plan_lidar_to_ego (eval/plan_eval.h) with the inverse of ego2lidar, as `eval --save-predictions` converts them.
 torch::Tensor waypoints_lidar_to_ego(const torch::Tensor& waypoints_lidar, const torch::Tensor& ego2lidar);
 
 }  // namespace sw

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <vector>
 
+#include "core/error.h"
 #include "eval/occ_metrics.h"
 #include "eval/plan_metrics.h"
 
@@ -29,7 +30,7 @@ struct Table {
 };
 
 std::string markdown(const Table& t, const std::vector<std::pair<std::string, std::string>>& meta,
-                     const std::string& title) {
+                     const std::string& title, const std::vector<std::string>& notes = {}) {
   std::ostringstream os;
   os << "### " << title << "\n\n";
   for (const auto& [k, v] : meta) os << "- " << k << ": " << v << "\n";
@@ -43,6 +44,8 @@ std::string markdown(const Table& t, const std::vector<std::pair<std::string, st
     for (const auto& c : r) os << " " << c << " |";
     os << "\n";
   }
+  if (!notes.empty()) os << "\n";
+  for (const auto& n : notes) os << n << "\n";
   return os.str();
 }
 
@@ -72,7 +75,10 @@ bool has_future(const ForecastOccEvaluator& ev) {
   return false;
 }
 
-Table occ_table(const ForecastOccEvaluator& ev, bool csv_names) {
+Table occ_table(const ForecastOccEvaluator& ev, bool csv_names, const std::vector<OccBaseline>& baselines) {
+  for (const auto& b : baselines)
+    SW_CHECK(b.scores.offsets() == ev.offsets(), "occupancy table: baseline '", b.label,
+             "' has other horizons than the model");
   Table t;
   const bool avg = has_future(ev);
   t.header.push_back(csv_names ? "metric" : "metric (%)");
@@ -86,8 +92,20 @@ Table occ_table(const ForecastOccEvaluator& ev, bool csv_names) {
     if (avg) r.push_back(fmt(avg_value, 100));
     t.rows.push_back(std::move(r));
   };
-  add_row("mIoU", [](const OccConfusion& c) { return c.miou(); }, ev.average_miou());
-  add_row("IoU", [](const OccConfusion& c) { return c.geometric_iou(); }, ev.average_iou());
+  auto add_rows = [&](const std::string& name, const std::string& key, auto metric, auto average) {
+    add_row(name, metric, average(ev));
+    for (const auto& b : baselines) {
+      const ForecastOccEvaluator& be = b.scores;
+      std::vector<std::string> r{csv_names ? b.key + "/" + key : name + ", " + b.label};
+      for (auto o : ev.offsets()) r.push_back(fmt(metric(be.at(o)), 100));
+      if (avg) r.push_back(fmt(average(be), 100));
+      t.rows.push_back(std::move(r));
+    }
+  };
+  add_rows("mIoU", "miou", [](const OccConfusion& c) { return c.miou(); },
+           [](const ForecastOccEvaluator& e) { return e.average_miou(); });
+  add_rows("IoU", "iou", [](const OccConfusion& c) { return c.geometric_iou(); },
+           [](const ForecastOccEvaluator& e) { return e.average_iou(); });
   const auto& names = occ_class_names();
   const int64_t nsem = ev.at(ev.offsets()[0]).num_classes() - 1;
   for (int64_t c = 0; c < nsem; ++c) {
@@ -159,13 +177,36 @@ std::string occ_protocol(const std::string& mask) {
   return "Occ3D-nuScenes, " + m + ", 17-class mIoU (free excluded, NaN classes dropped), dataset-level confusion";
 }
 
-std::string occ_table_markdown(const ForecastOccEvaluator& ev, const ReportInfo& info) {
-  auto meta = common_meta(info, occ_samples(ev));
-  return markdown(occ_table(ev, false), meta, "Occupancy");
+std::vector<OccBaseline> occ_standard_baselines(const ForecastOccEvaluator& model, const ForecastOccEvaluator& copy) {
+  SW_CHECK(copy.offsets() == model.offsets(), "copy baseline: other horizons than the model");
+  OccBaseline c{"copy current frame", "baseline_copy",
+                "copy current frame: the 0 s prediction scored against the ground truth of every horizon", copy};
+  return {c, occ_most_frequent_baseline(model)};
 }
 
-std::string occ_table_csv(const ForecastOccEvaluator& ev, const ReportInfo& info) {
-  return csv(occ_table(ev, true), common_meta(info, occ_samples(ev)));
+OccBaseline occ_most_frequent_baseline(const ForecastOccEvaluator& model) {
+  OccBaseline m{"most frequent class", "baseline_most_frequent",
+                "most frequent class: every voxel labelled with the horizon's most frequent ground-truth class",
+                ForecastOccEvaluator(model.offsets(), model.at(model.offsets()[0]).num_classes())};
+  for (auto o : model.offsets()) {
+    const OccConfusion& c = model.at(o);
+    m.scores.at(o) = c.constant_prediction(c.most_frequent_gt_class());
+  }
+  return m;
+}
+
+std::string occ_table_markdown(const ForecastOccEvaluator& ev, const ReportInfo& info,
+                               const std::vector<OccBaseline>& baselines) {
+  auto meta = common_meta(info, occ_samples(ev));
+  std::vector<std::string> notes;
+  for (const auto& b : baselines)
+    if (!b.description.empty()) notes.push_back("- " + b.description + ".");
+  return markdown(occ_table(ev, false, baselines), meta, "Occupancy", notes);
+}
+
+std::string occ_table_csv(const ForecastOccEvaluator& ev, const ReportInfo& info,
+                          const std::vector<OccBaseline>& baselines) {
+  return csv(occ_table(ev, true, baselines), common_meta(info, occ_samples(ev)));
 }
 
 std::string plan_table_markdown(const PlanningResult& r, const ReportInfo& info) {

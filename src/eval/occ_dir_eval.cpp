@@ -42,7 +42,28 @@ std::map<std::string, std::string> index_predictions(const std::string& pred_dir
   std::map<std::string, std::string> out;
   for (const auto& e : fs::directory_iterator(pred_dir))
     if (e.is_regular_file() && e.path().extension() == ".npz") out.emplace(e.path().stem().string(), e.path().string());
-  SW_CHECK_DATA(!out.empty(), "prediction folder '", pred_dir, "' holds no <token>.npz files");
+  if (out.empty()) {
+    const OccHorizonFolders h = find_horizon_folders(pred_dir);
+    SW_CHECK_DATA(h.offsets.empty(), "prediction folder '", pred_dir, "' holds no <token>.npz files but the "
+                  "per-horizon folders '", (fs::path(h.root) / "<k>").string(), "/' (k = ", h.offsets.front(), " .. ",
+                  h.offsets.back(), ", key-frame offsets; each <token>.npz there is the forecast of key frame c+k)");
+    SW_THROW(DataError, "prediction folder '", pred_dir, "' holds no <token>.npz files (nor predictions/<k>/ "
+             "folders, k = key-frame offset, as `eval --save-predictions` and `infer` write)");
+  }
+  return out;
+}
+
+OccHorizonFolders find_horizon_folders(const std::string& pred_dir) {
+  OccHorizonFolders out;
+  for (const fs::path& root : {fs::path(pred_dir) / "predictions", fs::path(pred_dir)}) {
+    if (!fs::is_directory(root)) continue;
+    for (int64_t k = 0; k <= 6; ++k)
+      if (fs::is_directory(root / std::to_string(k))) out.offsets.push_back(k);
+    if (!out.offsets.empty()) {
+      out.root = root.string();
+      return out;
+    }
+  }
   return out;
 }
 
@@ -71,6 +92,22 @@ torch::Tensor to_tensor(const std::vector<uint8_t>& v) {
   return torch::from_blob(const_cast<uint8_t*>(v.data()), {kOccX, kOccY, kOccZ}, torch::kUInt8).clone();
 }
 
+torch::Tensor mask_of(const Occ3DLabels& gt, const std::string& mask) {
+  if (mask == "camera") return to_tensor(gt.mask_camera);
+  if (mask == "lidar") return to_tensor(gt.mask_lidar);
+  return {};
+}
+
+void check_mask(const std::string& mask) {
+  SW_CHECK(mask == "none" || mask == "camera" || mask == "lidar", "mask must be none, camera or lidar, got '", mask,
+           "'");
+}
+
+std::string first_five(const std::vector<std::string>& v) {
+  std::vector<std::string> shown(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min<size_t>(5, v.size())));
+  return join(shown, ", ") + (v.size() > 5 ? ", ..." : "");
+}
+
 std::string json_number(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream os;
@@ -94,17 +131,15 @@ std::string json_string(const std::string& s) {
 }  // namespace
 
 OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string& gt_root, const std::string& mask) {
-  SW_CHECK(mask == "none" || mask == "camera" || mask == "lidar", "mask must be none, camera or lidar, got '", mask,
-           "'");
+  check_mask(mask);
   const auto preds = index_predictions(pred_dir);
   const auto gts = index_occ3d_gt(gt_root);
   std::vector<std::string> unknown;
   for (const auto& [token, path] : preds)
     if (!gts.count(token)) unknown.push_back(token);
   if (!unknown.empty()) {
-    std::vector<std::string> shown(unknown.begin(), unknown.begin() + std::min<size_t>(5, unknown.size()));
     SW_THROW(DataError, unknown.size(), " of ", preds.size(), " predictions in '", pred_dir,
-             "' have no GT frame under '", gt_root, "': ", join(shown, ", "), unknown.size() > 5 ? ", ..." : "");
+             "' have no GT frame under '", gt_root, "': ", first_five(unknown));
   }
   OccDirEvalResult r;
   r.mask = mask;
@@ -116,10 +151,7 @@ OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string
   for (const auto& [token, pred_path] : preds) {
     const Occ3DLabels gt = read_occ3d_labels(gts.at(token), need_masks);
     const torch::Tensor pred = read_prediction_npz(pred_path);
-    torch::Tensor m;
-    if (mask == "camera") m = to_tensor(gt.mask_camera);
-    else if (mask == "lidar") m = to_tensor(gt.mask_lidar);
-    r.confusion.add(to_tensor(gt.semantics), pred, m, "token " + token);
+    r.confusion.add(to_tensor(gt.semantics), pred, mask_of(gt, mask), "token " + token);
   }
   return r;
 }
@@ -141,6 +173,108 @@ std::string occ_result_json(const OccDirEvalResult& r) {
   os << "  \"num_pred\": " << r.num_pred << ",\n";
   os << "  \"num_gt\": " << r.num_gt << ",\n";
   os << "  \"num_gt_without_pred\": " << r.gt_without_pred.size() << "\n}\n";
+  return os.str();
+}
+
+OccHorizonsResult evaluate_occ_horizons(const OccHorizonFolders& layout, const std::vector<int64_t>& offsets,
+                                        const std::string& gt_root, const NuScenesTables& tables,
+                                        const std::string& mask) {
+  check_mask(mask);
+  SW_CHECK(!offsets.empty(), "evaluate_occ_horizons: no offset to score");
+  for (auto k : offsets)
+    SW_CHECK_DATA(std::find(layout.offsets.begin(), layout.offsets.end(), k) != layout.offsets.end(), "'",
+                  layout.root, "' has no folder ", k, "/ (horizon ", horizon_label(k), ")");
+  const auto gts = index_occ3d_gt(gt_root);
+  OccHorizonsResult r;
+  r.mask = mask;
+  r.num_gt = static_cast<int64_t>(gts.size());
+  r.model = ForecastOccEvaluator(offsets);
+  r.has_copy = std::find(layout.offsets.begin(), layout.offsets.end(), 0) != layout.offsets.end();
+  if (r.has_copy) r.copy = ForecastOccEvaluator(offsets);
+  const fs::path root(layout.root);
+  std::map<std::string, std::string> current;  // <root>/0/: the copy baseline's predictions
+  if (r.has_copy) current = index_predictions((root / "0").string());
+  // c -> c+k through the scene's key frames; every token is checked before any grid is read
+  struct Job {
+    int64_t k;
+    std::string token, pred, gt;
+  };
+  std::vector<Job> jobs;
+  bool all_have_current = r.has_copy;
+  for (auto k : offsets) {
+    const std::string dir = (root / std::to_string(k)).string();
+    const auto preds = index_predictions(dir);
+    r.num_pred[k] = static_cast<int64_t>(preds.size());
+    int64_t& past_end = r.past_scene_end[k];
+    std::vector<std::string> unknown, no_gt;
+    for (const auto& [token, path] : preds) {
+      const int32_t si = tables.find_sample(token);
+      if (si < 0) {
+        unknown.push_back(token);
+        continue;
+      }
+      const NuSample& smp = tables.samples[static_cast<size_t>(si)];
+      const auto& scene = tables.scenes[static_cast<size_t>(smp.scene)].samples;
+      const int64_t target = smp.frame_idx + k;
+      if (target >= static_cast<int64_t>(scene.size())) {
+        ++past_end;
+        continue;
+      }
+      const std::string& gt_token = tables.samples[static_cast<size_t>(scene[static_cast<size_t>(target)])].token;
+      if (!gts.count(gt_token)) no_gt.push_back(token + " (frame c+" + std::to_string(k) + " = " + gt_token + ")");
+      if (!current.count(token)) all_have_current = false;
+      jobs.push_back({k, token, path, gt_token});
+    }
+    SW_CHECK_DATA(unknown.empty(), unknown.size(), " of ", preds.size(), " predictions in '", dir,
+                  "' are not key frames of the nuScenes tables: ", first_five(unknown));
+    SW_CHECK_DATA(no_gt.empty(), no_gt.size(), " of ", preds.size(), " predictions in '", dir,
+                  "' have no GT frame under '", gt_root, "': ", first_five(no_gt));
+  }
+  r.has_copy = all_have_current;  // the baseline needs the current-frame prediction of every scored token
+  const bool need_masks = mask != "none";
+  for (const Job& j : jobs) {
+    const Occ3DLabels gt = read_occ3d_labels(gts.at(j.gt), need_masks);
+    const torch::Tensor g = to_tensor(gt.semantics), m = mask_of(gt, mask);
+    const std::string what = "token " + j.token + " at " + horizon_label(j.k);
+    const torch::Tensor pred = read_prediction_npz(j.pred);
+    r.model.add(j.k, g, pred, m, what);
+    if (r.has_copy) r.copy.add(j.k, g, j.k == 0 ? pred : read_prediction_npz(current.at(j.token)), m, what + " (copy)");
+  }
+  return r;
+}
+
+std::string occ_horizons_json(const OccHorizonsResult& r) {
+  auto pct = [](double v) { return json_number(100 * v); };
+  std::ostringstream os;
+  os << "{\n  \"protocol\": " << json_string(occ_protocol(r.mask)) << ",\n";
+  os << "  \"mask\": " << json_string(r.mask) << ",\n";
+  os << "  \"units\": \"percent\",\n  \"horizons\": {";
+  bool first = true;
+  for (auto k : r.model.offsets()) {
+    const OccConfusion& c = r.model.at(k);
+    const auto iou = c.per_class_iou();
+    os << (first ? "\n" : ",\n") << "    " << json_string(horizon_key(k)) << ": {\"offset\": " << k
+       << ", \"miou\": " << pct(c.miou()) << ", \"iou\": " << pct(c.geometric_iou()) << ", \"per_class_iou\": {";
+    for (int64_t cl = 0; cl < kOccNumClasses - 1; ++cl)
+      os << (cl ? ", " : "") << json_string(occ_class_names()[static_cast<size_t>(cl)]) << ": "
+         << pct(iou[static_cast<size_t>(cl)]);
+    os << "}, \"num_samples\": " << c.num_samples() << ", \"num_pred\": " << r.num_pred.at(k)
+       << ", \"num_past_scene_end\": " << r.past_scene_end.at(k) << "}";
+    first = false;
+  }
+  os << "\n  },\n  \"miou_avg\": " << pct(r.model.average_miou()) << ",\n  \"iou_avg\": " << pct(r.model.average_iou());
+  auto baseline = [&](const char* key, const ForecastOccEvaluator& e) {
+    os << ",\n  \"" << key << "\": {";
+    for (size_t i = 0; i < e.offsets().size(); ++i) {
+      const OccConfusion& c = e.at(e.offsets()[i]);
+      os << (i ? ", " : "") << json_string(horizon_key(e.offsets()[i])) << ": {\"miou\": " << pct(c.miou())
+         << ", \"iou\": " << pct(c.geometric_iou()) << "}";
+    }
+    os << ", \"avg\": {\"miou\": " << pct(e.average_miou()) << ", \"iou\": " << pct(e.average_iou()) << "}}";
+  };
+  if (r.has_copy) baseline("baseline_copy", r.copy);
+  baseline("baseline_most_frequent", occ_most_frequent_baseline(r.model).scores);
+  os << ",\n  \"num_gt\": " << r.num_gt << "\n}\n";
   return os.str();
 }
 

@@ -101,6 +101,31 @@ double OccConfusion::geometric_iou() const {
   return den == 0 ? std::numeric_limits<double>::quiet_NaN() : static_cast<double>(tp) / static_cast<double>(den);
 }
 
+std::vector<int64_t> OccConfusion::gt_counts() const {
+  std::vector<int64_t> rows(static_cast<size_t>(n_), 0);
+  for (int64_t g = 0; g < n_; ++g)
+    for (int64_t p = 0; p < n_; ++p) rows[static_cast<size_t>(g)] += at(g, p);
+  return rows;
+}
+
+int64_t OccConfusion::most_frequent_gt_class() const {
+  const auto rows = gt_counts();
+  int64_t mode = 0;
+  for (int64_t c = 1; c < n_ - 1; ++c)
+    if (rows[static_cast<size_t>(c)] > rows[static_cast<size_t>(mode)]) mode = c;
+  return mode;
+}
+
+OccConfusion OccConfusion::constant_prediction(int64_t label) const {
+  SW_CHECK(label >= 0 && label < n_, "OccConfusion::constant_prediction: label ", label, " is not in [0, ", n_ - 1,
+           "]");
+  OccConfusion out(n_);
+  const auto rows = gt_counts();
+  for (int64_t g = 0; g < n_; ++g) out.hist_[static_cast<size_t>(g * n_ + label)] = rows[static_cast<size_t>(g)];
+  out.samples_ = samples_;
+  return out;
+}
+
 ForecastOccEvaluator::ForecastOccEvaluator(std::vector<int64_t> offsets, int64_t num_classes)
     : offsets_(std::move(offsets)) {
   SW_CHECK(!offsets_.empty(), "ForecastOccEvaluator: no horizons");

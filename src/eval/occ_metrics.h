@@ -44,6 +44,14 @@ class OccConfusion {
   /// occupied (label != free) vs free: TP / (TP + FP + FN) of "occupied" (fraction; NaN if 0 / 0).
   double geometric_iou() const;
 
+  /// Ground-truth voxels of each label (row sums of hist; with a mask, the masked voxels only).
+  std::vector<int64_t> gt_counts() const;
+  /// The semantic class (0 .. n-2) with the most ground-truth voxels; the lowest index on a tie.
+  int64_t most_frequent_gt_class() const;
+  /// The confusion of predicting `label` at every counted voxel of the same samples (a trivial baseline; it
+  /// needs only the ground-truth counts, so any confusion of those samples gives it).
+  OccConfusion constant_prediction(int64_t label) const;
+
  private:
   int64_t n_;
   int64_t samples_ = 0;

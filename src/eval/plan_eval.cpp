@@ -10,13 +10,24 @@
 
 namespace sw {
 
-std::map<std::string, torch::Tensor> read_plan_predictions(const std::string& path) {
-  const json::Document doc = json::Document::from_file(path);
-  const json::Value& root = doc.root();
-  SW_CHECK_DATA(root.type == json::Type::Object, path, ": expected a JSON object {token: [[x, y] x 6]}, got ",
-                json::type_name(root.type));
+const char* plan_frame_name(PlanFrame f) {
+  return f == PlanFrame::kLidar ? "lidar" : f == PlanFrame::kEgo ? "ego" : "unknown";
+}
+
+PlanFrame parse_plan_frame(const std::string& name, const std::string& what) {
+  if (name == "lidar") return PlanFrame::kLidar;
+  if (name == "ego") return PlanFrame::kEgo;
+  SW_THROW(ConfigError, what, ": frame must be \"lidar\" or \"ego\", got \"", name, "\"");
+}
+
+namespace {
+
+std::map<std::string, torch::Tensor> read_token_waypoints(const json::Document& doc, const json::Value& obj,
+                                                          const std::string& path) {
+  SW_CHECK_DATA(obj.type == json::Type::Object, path, ": expected a JSON object {token: [[x, y] x 6]}, got ",
+                json::type_name(obj.type), " (", doc.where(obj.offset), ")");
   std::map<std::string, torch::Tensor> out;
-  for (const auto& [key, v] : root.members) {
+  for (const auto& [key, v] : obj.members) {
     const std::string token(key);
     SW_CHECK_DATA(v.type == json::Type::Array && v.items.size() >= 6, path, ": token ", token,
                   ": expected a list of >= 6 [x, y] positions (", doc.where(v.offset), ")");
@@ -34,6 +45,133 @@ std::map<std::string, torch::Tensor> read_plan_predictions(const std::string& pa
   }
   SW_CHECK_DATA(!out.empty(), path, ": no predictions");
   return out;
+}
+
+std::string header_string(const json::Document& doc, const json::Value& root, const char* key,
+                          const std::string& path) {
+  const json::Value* v = root.find(key);
+  SW_CHECK_DATA(v != nullptr, path, ": the header has no \"", key, "\" (docs/evaluation.md, trajectory files)");
+  SW_CHECK_DATA(v->type == json::Type::String, path, ": \"", key, "\" must be a string (", doc.where(v->offset),
+                ")");
+  return std::string(v->str);
+}
+
+std::string json_float(float v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os.precision(9);  // float32 round trip
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+PlanFile read_plan_file(const std::string& path) {
+  const json::Document doc = json::Document::from_file(path);
+  const json::Value& root = doc.root();
+  SW_CHECK_DATA(root.type == json::Type::Object, path,
+                ": expected a JSON object ({\"frame\": ..., \"trajectories\": {token: [[x, y] x 6]}} or "
+                "{token: [[x, y] x 6]}), got ",
+                json::type_name(root.type));
+  PlanFile f;
+  const json::Value* traj = root.find("trajectories");
+  if (traj == nullptr && root.find("frame") == nullptr) {  // header-less form
+    f.waypoints = read_token_waypoints(doc, root, path);
+    return f;
+  }
+  SW_CHECK_DATA(traj != nullptr, path, ": has a \"frame\" but no \"trajectories\" object {token: [[x, y] x 6]}");
+  for (const auto& [key, v] : root.members) {
+    const std::string k(key);
+    SW_CHECK_DATA(k == "frame" || k == "units" || k == "waypoints" || k == "step_s" || k == "trajectories", path,
+                  ": unknown header key \"", k, "\" (known: frame, units, waypoints, step_s, trajectories; ",
+                  doc.where(v.offset), ")");
+  }
+  const std::string frame = header_string(doc, root, "frame", path);
+  SW_CHECK_DATA(frame == "lidar" || frame == "ego", path, ": \"frame\" must be \"lidar\" (current LiDAR frame, "
+                "x right, y forward) or \"ego\" (current ego frame, x forward, y left), got \"", frame, "\"");
+  f.frame = frame == "lidar" ? PlanFrame::kLidar : PlanFrame::kEgo;
+  if (root.find("units")) {
+    const std::string units = header_string(doc, root, "units", path);
+    SW_CHECK_DATA(units == "m", path, ": \"units\" must be \"m\", got \"", units, "\"");
+  }
+  if (root.find("waypoints")) {
+    const std::string w = header_string(doc, root, "waypoints", path);
+    SW_CHECK_DATA(w == "cumulative" || w == "per_step", path,
+                  ": \"waypoints\" must be \"cumulative\" (positions) or \"per_step\" (displacements), got \"",
+                  w, "\"");
+    f.per_step = w == "per_step";
+  }
+  if (const json::Value* st = root.find("step_s")) {
+    SW_CHECK_DATA(st->type == json::Type::Number && std::abs(st->number - 0.5) < 1e-9, path,
+                  ": \"step_s\" must be 0.5 (the key-frame interval the planning metric assumes; ",
+                  doc.where(st->offset), ")");
+  }
+  f.waypoints = read_token_waypoints(doc, *traj, path);
+  if (f.per_step)
+    for (auto& [token, wp] : f.waypoints) wp = torch::cumsum(wp, 0);
+  return f;
+}
+
+std::map<std::string, torch::Tensor> read_plan_predictions(const std::string& path) {
+  return read_plan_file(path).waypoints;
+}
+
+void write_plan_file(const std::string& path, const std::map<std::string, torch::Tensor>& waypoints,
+                     PlanFrame frame) {
+  SW_CHECK(frame != PlanFrame::kUnknown, "write_plan_file: the frame must be lidar or ego");
+  std::ofstream js(path);
+  SW_CHECK_DATA(js.good(), "cannot write '", path, "'");
+  js << "{\n  \"frame\": \"" << plan_frame_name(frame) << "\",\n  \"units\": \"m\",\n  \"waypoints\": \"cumulative\",\n"
+     << "  \"step_s\": 0.5,\n  \"trajectories\": {";
+  bool first = true;
+  for (const auto& [token, wp] : waypoints) {
+    const auto a = wp.to(torch::kCPU, torch::kFloat).contiguous();
+    SW_CHECK(a.dim() == 2 && a.size(1) >= 2, "write_plan_file: token ", token, ": expected (S, 2) waypoints, got ",
+             a.sizes());
+    const auto acc = a.accessor<float, 2>();
+    js << (first ? "\n" : ",\n") << "    \"" << token << "\": [";
+    for (int64_t s = 0; s < a.size(0); ++s)
+      js << (s ? ", " : "") << "[" << json_float(acc[s][0]) << ", " << json_float(acc[s][1]) << "]";
+    js << "]";
+    first = false;
+  }
+  js << "\n  }\n}\n";
+  SW_CHECK_DATA(js.good(), "error writing '", path, "'");
+}
+
+torch::Tensor plan_lidar_to_ego(const torch::Tensor& wp_lidar, const Eigen::Matrix4d& lidar2ego) {
+  SW_CHECK(wp_lidar.dim() == 2 && wp_lidar.size(1) == 2, "plan_lidar_to_ego: expected (S, 2), got ", wp_lidar.sizes());
+  const auto in = wp_lidar.to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto a = in.accessor<double, 2>();
+  torch::Tensor out = torch::empty({in.size(0), 2}, torch::kFloat64);
+  auto o = out.accessor<double, 2>();
+  for (int64_t s = 0; s < in.size(0); ++s) {
+    const Eigen::Vector4d p = lidar2ego * Eigen::Vector4d(a[s][0], a[s][1], 0.0, 1.0);  // waypoints lie at LiDAR z = 0
+    o[s][0] = p.x();
+    o[s][1] = p.y();
+  }
+  return out.to(torch::kFloat32);
+}
+
+torch::Tensor plan_ego_to_lidar(const torch::Tensor& wp_ego, const Eigen::Matrix4d& lidar2ego) {
+  SW_CHECK(wp_ego.dim() == 2 && wp_ego.size(1) == 2, "plan_ego_to_lidar: expected (S, 2), got ", wp_ego.sizes());
+  // ego (x, y) = A (x_l, y_l) + t: the x, y rows of lidar2ego on the LiDAR z = 0 plane, solved exactly
+  const Eigen::Matrix2d A = lidar2ego.block<2, 2>(0, 0);
+  SW_CHECK_DATA(std::abs(A.determinant()) > 1e-6, "the LIDAR_TOP calibration maps its z = 0 plane onto a vertical "
+                "plane of the ego frame (determinant of the x, y block ", A.determinant(),
+                "): ego-frame waypoints cannot be mapped into the LiDAR frame");
+  const Eigen::Matrix2d Ai = A.inverse();
+  const Eigen::Vector2d t = lidar2ego.block<2, 1>(0, 3);
+  const auto in = wp_ego.to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto a = in.accessor<double, 2>();
+  torch::Tensor out = torch::empty({in.size(0), 2}, torch::kFloat64);
+  auto o = out.accessor<double, 2>();
+  for (int64_t s = 0; s < in.size(0); ++s) {
+    const Eigen::Vector2d p = Ai * (Eigen::Vector2d(a[s][0], a[s][1]) - t);
+    o[s][0] = p.x();
+    o[s][1] = p.y();
+  }
+  return out.to(torch::kFloat32);
 }
 
 std::vector<std::string> read_token_list(const std::string& path) {
@@ -87,7 +225,9 @@ torch::Tensor stp3_obstacle_maps(const TemporalSample& s, const std::set<std::st
 }
 
 PlanEvalReport evaluate_planning(const NuScenesTables& t, const std::map<std::string, torch::Tensor>& preds,
-                                 const std::vector<std::string>& filter, const PlanningOptions& opts) {
+                                 const std::vector<std::string>& filter, const PlanningOptions& opts,
+                                 PlanFrame frame) {
+  SW_CHECK(frame != PlanFrame::kUnknown, "evaluate_planning: the frame of the predictions is unknown");
   PlanEvalReport rep;
   rep.num_pred = static_cast<int64_t>(preds.size());
   rep.num_filter = static_cast<int64_t>(filter.size());
@@ -116,7 +256,10 @@ PlanEvalReport evaluate_planning(const NuScenesTables& t, const std::map<std::st
       gt[k][0] = static_cast<float>(s.waypoints[static_cast<size_t>(k)].x());
       gt[k][1] = static_cast<float>(s.waypoints[static_cast<size_t>(k)].y());
     }
-    ev.add(preds.at(tok), gt, stp3_obstacle_maps(s, stp3_seen_instances(t, s)), "token " + tok);
+    const torch::Tensor& p = preds.at(tok);
+    const torch::Tensor pred_lidar =
+        frame == PlanFrame::kEgo ? plan_ego_to_lidar(p.narrow(1, 0, 2), s.lidar2ego) : p;
+    ev.add(pred_lidar, gt, stp3_obstacle_maps(s, stp3_seen_instances(t, s)), "token " + tok);
   }
   rep.result = ev.result();
   return rep;

@@ -9,6 +9,8 @@
 // frame (nearest neighbour, cumulative_warp_features_reverse); here each box is transformed into the present ego
 // frame first and rasterised there, so box edges can differ from the reference by about one 0.5 m cell.
 #pragma once
+#include <Eigen/Dense>
+
 #include <map>
 #include <set>
 #include <string>
@@ -20,9 +22,41 @@
 
 namespace sw {
 
-/// token -> (6, 2) float32 positions in the current LiDAR frame (cumulative, x right, y forward, m).
-/// JSON file: {"<token>": [[x1, y1], ..., [x6, y6]], ...}. Throws DataError naming the file and token.
+/// The frame of a trajectory file's waypoints: the current key frame's LIDAR_TOP frame (x right, y forward; what
+/// the model regresses and the planning metric scores) or its ego frame (x forward, y left; what `eval
+/// --save-predictions` and `infer` write for `visualize`).
+enum class PlanFrame { kUnknown, kLidar, kEgo };
+/// "lidar", "ego" or "unknown".
+const char* plan_frame_name(PlanFrame f);
+/// "lidar" -> kLidar, "ego" -> kEgo; ConfigError naming `what` otherwise.
+PlanFrame parse_plan_frame(const std::string& name, const std::string& what);
+
+/// A trajectory file (`trajectories.json`). Written form:
+///   {"frame": "ego" | "lidar", "units": "m", "waypoints": "cumulative" | "per_step", "step_s": 0.5,
+///    "trajectories": {"<token>": [[x1, y1], ..., [xS, yS]], ...}}
+/// "cumulative": positions at +0.5 .. +S*0.5 s; "per_step": the displacements between consecutive steps (the
+/// first from the origin). Files without the header, {"<token>": [[x, y] x S], ...} (older `eval` / `infer`
+/// output, hand-made files), are read as cumulative metres in an unknown frame.
+struct PlanFile {
+  PlanFrame frame = PlanFrame::kUnknown;  ///< kUnknown: the file does not say
+  bool per_step = false;                  ///< the file held per-step displacements (`waypoints` below are summed)
+  std::map<std::string, torch::Tensor> waypoints;  ///< token -> (S >= 6, 2) float32 cumulative positions (m)
+};
+
+/// Read a trajectory file in either form. Throws DataError naming the file, the key or token (and the line) on
+/// a malformed file, a unit other than "m", a step other than 0.5 s, or an unknown header key.
+PlanFile read_plan_file(const std::string& path);
+/// The waypoints of read_plan_file (cumulative, in the file's frame).
 std::map<std::string, torch::Tensor> read_plan_predictions(const std::string& path);
+/// Write `waypoints` (token -> (S, 2) cumulative positions, m) with the header above ("cumulative").
+void write_plan_file(const std::string& path, const std::map<std::string, torch::Tensor>& waypoints, PlanFrame frame);
+
+/// (S, 2) cumulative waypoints of the current LiDAR frame (on its z = 0 plane) -> the current ego frame (x, y),
+/// with the key frame's LIDAR_TOP calibration lidar2ego (4 x 4, LiDAR -> ego).
+torch::Tensor plan_lidar_to_ego(const torch::Tensor& wp_lidar, const Eigen::Matrix4d& lidar2ego);
+/// The inverse of plan_lidar_to_ego: ego-frame (x, y) -> the point of the LiDAR z = 0 plane that maps there.
+/// Throws DataError when the calibration makes that plane vertical in the ego frame.
+torch::Tensor plan_ego_to_lidar(const torch::Tensor& wp_ego, const Eigen::Matrix4d& lidar2ego);
 
 /// One token per line (blank lines and '#' comments skipped), e.g. ST-P3's filter_token.txt.
 std::vector<std::string> read_token_list(const std::string& path);
@@ -41,10 +75,13 @@ struct PlanEvalReport {
   int64_t pred_outside_filter = 0;   ///< predictions not in the filter (ignored)
 };
 
-/// Score `preds` on the intersection of their tokens with `filter` (all predicted tokens when filter is empty).
-/// A token unknown to the tables, or without 6 real future frames, is a DataError.
+/// Score `preds` (cumulative positions in `frame`; ego-frame ones are mapped into each sample's LiDAR frame with
+/// the tables' LIDAR_TOP calibration) on the intersection of their tokens with `filter` (all predicted tokens
+/// when filter is empty). A token unknown to the tables, or without 6 real future frames, is a DataError;
+/// frame kUnknown is an Error.
 PlanEvalReport evaluate_planning(const NuScenesTables& t, const std::map<std::string, torch::Tensor>& preds,
-                                 const std::vector<std::string>& filter, const PlanningOptions& opts);
+                                 const std::vector<std::string>& filter, const PlanningOptions& opts,
+                                 PlanFrame frame = PlanFrame::kLidar);
 
 /// JSON of a report: per horizon l2/col under both protocols (m, percent), averages, counts.
 std::string plan_result_json(const PlanEvalReport& r);

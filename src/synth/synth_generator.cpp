@@ -3,12 +3,22 @@
 
 #include <spdlog/spdlog.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include "core/error.h"
@@ -208,7 +218,144 @@ std::vector<uint8_t> sample_picture(const SampleRender& s, int* width, int* heig
   return pic;
 }
 
-SynthStats generate(const SynthOptions& opt) {
+namespace {
+
+// The top-level folders of a synthetic world besides its table folder (`sweeps/` is never written, but a world
+// next to real-data conventions may have one): what --overwrite removes, with the table folder and .demo_* stamps.
+constexpr const char* kWorldFolders[] = {"samples", "sweeps", "gts", "semantic", "splits"};
+
+bool is_world_folder(const std::string& name) {
+  return std::any_of(std::begin(kWorldFolders), std::end(kWorldFolders), [&](const char* f) { return name == f; });
+}
+
+std::string read_head(const fs::path& p, size_t max_bytes) {
+  std::ifstream f(p, std::ios::binary);
+  std::string s(max_bytes, '\0');
+  f.read(s.data(), std::streamsize(max_bytes));
+  s.resize(size_t(std::max<std::streamsize>(0, f.gcount())));
+  return s;
+}
+
+// `out` as an absolute path without a trailing separator; a symbolic link to a folder stands for its target (the
+// world is staged next to the target, on its file system).
+fs::path output_path(const std::string& out) {
+  if (out.empty()) SW_THROW(ConfigError, "synth: --out must not be empty");
+  fs::path p = fs::absolute(fs::path(out)).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();  // "data/synth/" -> "data/synth"
+  std::error_code ec;
+  if (fs::is_symlink(p, ec)) {
+    fs::path target = fs::canonical(p, ec);
+    if (ec) SW_THROW(ConfigError, "synth: --out ", out, " is a symbolic link to nothing: ", ec.message());
+    p = target;
+  }
+  if (!p.has_filename() || p == p.root_path()) SW_THROW(ConfigError, "synth: --out ", out, " must name a folder");
+  return p;
+}
+
+// Throws ConfigError unless `out` may receive a new world: absent, an empty folder, or with `overwrite` a folder
+// that holds nothing but a synthetic world (so that --overwrite can never delete anything else, e.g. a real
+// nuScenes folder or a file the user keeps there). Returns true when `out` holds a world to replace.
+bool check_output_folder(const fs::path& out, const std::string& given, bool overwrite) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(out, ec);
+  if (!fs::exists(st)) return false;
+  if (!fs::is_directory(st)) SW_THROW(ConfigError, "synth: --out ", given, " exists and is not a folder");
+  std::vector<fs::path> entries;
+  for (const auto& e : fs::directory_iterator(out)) entries.push_back(e.path());
+  if (entries.empty()) return false;
+  std::sort(entries.begin(), entries.end());
+  if (!overwrite) {
+    std::string names;
+    for (size_t i = 0; i < std::min<size_t>(3, entries.size()); ++i)
+      names += (i ? ", " : "") + entries[i].filename().string();
+    if (entries.size() > 3) names += ", ...";
+    SW_THROW(ConfigError, "synth: --out ", given, " is not empty (", names,
+             "); pass --overwrite to replace the synthetic world in it, or choose another folder");
+  }
+  for (const fs::path& e : entries) {
+    const std::string name = e.filename().string();
+    const bool dir = fs::is_directory(e, ec);
+    if (dir && is_world_folder(name)) continue;
+    if (name.rfind(".demo_", 0) == 0 && fs::is_regular_file(e, ec)) continue;
+    const fs::path log = e / "log.json";
+    if (dir && fs::is_regular_file(log, ec)) {  // a table folder: replaced only if synth wrote it
+      if (read_head(log, size_t(1) << 20).find("\"vehicle\": \"synth\"") != std::string::npos) continue;
+      SW_THROW(ConfigError, "synth: --overwrite replaces only a world written by sparseworld synth, and ",
+               log.string(), " has no \"vehicle\": \"synth\" record; nothing was changed in ", given);
+    }
+    SW_THROW(ConfigError, "synth: --overwrite: ", e.string(),
+             " is not part of a synthetic world (its table folder, samples/, sweeps/, gts/, semantic/, splits/, "
+             ".demo_* stamps); nothing was changed: move it out of ",
+             given, " or choose another --out");
+  }
+  return true;
+}
+
+// A new empty folder next to `out` named <out's name><infix><random>, on the same file system (renames stay
+// within it); created with mkdir so that the umask applies as it would to `out` itself.
+fs::path make_sibling_folder(const fs::path& out, const char* infix) {
+  std::error_code ec;
+  fs::create_directories(out.parent_path(), ec);
+  if (ec) SW_THROW(DataError, "synth: cannot create ", out.parent_path().string(), ": ", ec.message());
+  std::random_device rd;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    char suffix[16];
+    std::snprintf(suffix, sizeof(suffix), "%06x", unsigned(rd()) & 0xffffffu);
+    const fs::path p = out.parent_path() / (out.filename().string() + infix + suffix);
+    if (::mkdir(p.c_str(), 0777) == 0) return p;
+    if (errno != EEXIST) SW_THROW(DataError, "synth: cannot create ", p.string(), ": ", std::strerror(errno));
+  }
+  SW_THROW(DataError, "synth: cannot find a free name for a folder next to ", out.string());
+}
+
+// Swaps two paths in one step (Linux renameat2 RENAME_EXCHANGE). False where the kernel or file system cannot.
+bool exchange_paths(const fs::path& a, const fs::path& b) {
+#if defined(__linux__) && defined(SYS_renameat2)
+  constexpr unsigned kRenameExchange = 1u << 1;  // RENAME_EXCHANGE of <linux/fs.h>
+  if (::syscall(SYS_renameat2, AT_FDCWD, a.c_str(), AT_FDCWD, b.c_str(), kRenameExchange) == 0) return true;
+  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP && errno != EOPNOTSUPP)
+    SW_THROW(DataError, "synth: cannot swap ", a.string(), " and ", b.string(), ": ", std::strerror(errno));
+#endif
+  return false;
+}
+
+void remove_or_warn(const fs::path& p) {
+  std::error_code ec;
+  fs::remove_all(p, ec);
+  if (ec) spdlog::warn("synth: could not remove {}: {} (safe to delete)", p.string(), ec.message());
+}
+
+// Puts the finished world `staged` at `out` so that `out` holds the old world or the new one, never a mix or a
+// half, then deletes the old one. On an exception `staged` still holds the new world and `out` the old one.
+void install_world(const fs::path& staged, const fs::path& out, bool replace) {
+  std::error_code ec;
+  if (!replace) {  // absent or an empty folder, which rename(2) replaces
+    fs::rename(staged, out, ec);
+    if (ec) SW_THROW(DataError, "synth: cannot move ", staged.string(), " to ", out.string(), ": ", ec.message());
+    return;
+  }
+  if (exchange_paths(staged, out)) {
+    remove_or_warn(staged);  // now the old world
+    return;
+  }
+  // No atomic swap here: the old world steps aside first (an interruption in between leaves it at <out>.old-*).
+  const fs::path old = make_sibling_folder(out, ".old-");
+  fs::rename(out, old, ec);
+  if (ec) {
+    remove_or_warn(old);
+    SW_THROW(DataError, "synth: cannot move ", out.string(), " aside: ", ec.message());
+  }
+  fs::rename(staged, out, ec);
+  if (ec) {
+    std::error_code back;
+    fs::rename(old, out, back);
+    SW_THROW(DataError, "synth: cannot move ", staged.string(), " to ", out.string(), ": ", ec.message(),
+             back ? " (the old world is at " + old.string() + ")" : std::string());
+  }
+  remove_or_warn(old);
+}
+
+void check_options(const SynthOptions& opt) {
   if (opt.scenes < 1 || opt.scenes > 9999) SW_THROW(ConfigError, "synth: --scenes must be in [1, 9999], got ", opt.scenes);
   if (opt.samples_per_scene < 1)
     SW_THROW(ConfigError, "synth: --samples-per-scene must be >= 1, got ", opt.samples_per_scene);
@@ -216,6 +363,15 @@ SynthStats generate(const SynthOptions& opt) {
     SW_THROW(ConfigError, "synth: --image-size must be within 16x16 .. 4096x4096, got ", opt.width, "x", opt.height);
   if (opt.jpeg_quality < 1 || opt.jpeg_quality > 100)
     SW_THROW(ConfigError, "synth: --jpeg-quality must be in [1, 100], got ", opt.jpeg_quality);
+  const std::string& v = opt.version;
+  if (v.empty() || v == "." || v == ".." || v.find('/') != std::string::npos || is_world_folder(v) ||
+      v.rfind(".demo_", 0) == 0)
+    SW_THROW(ConfigError, "synth: --version-name must be one folder name other than ", "samples, sweeps, gts, ",
+             "semantic and splits, got '", v, "'");
+}
+
+// Writes the whole world into opt.out (an empty folder).
+SynthStats write_world(const SynthOptions& opt) {
   auto t0 = std::chrono::steady_clock::now();
   const uint64_t seed = opt.seed;
   const int S = opt.scenes, N = opt.samples_per_scene;
@@ -250,9 +406,10 @@ SynthStats generate(const SynthOptions& opt) {
   std::vector<std::vector<SampleRender::Annotation>> anns(size_t(S) * N);
   std::vector<Pose> poses(size_t(S) * N);
   {
-    std::atomic<int> next{0}, done{0};
+    std::atomic<int> next{0};
+    int done = 0;
     std::vector<std::thread> pool;
-    std::mutex err_mu;
+    std::mutex err_mu, progress_mu;
     std::exception_ptr err;
     const int total = S * N;
     for (int w = 0; w < std::min(threads, total); ++w)
@@ -290,7 +447,12 @@ SynthStats generate(const SynthOptions& opt) {
                                    {"mask_camera", shape, &r.gt.mask_camera}}));
             anns[size_t(task)] = std::move(r.annotations);
             poses[size_t(task)] = r.ego2world;
-            int d = ++done;
+            int d = 0;
+            {
+              std::lock_guard<std::mutex> lock(progress_mu);  // one on_progress call at a time, in order
+              d = ++done;
+              if (opt.on_progress) opt.on_progress(d, total);
+            }
             if (d % 20 == 0 || d == total) spdlog::info("synth: {}/{} key frames", d, total);
           } catch (...) {
             std::lock_guard<std::mutex> lock(err_mu);
@@ -445,6 +607,27 @@ SynthStats generate(const SynthOptions& opt) {
   st.samples = S * N;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
+}
+
+}  // namespace
+
+SynthStats generate(const SynthOptions& opt) {
+  check_options(opt);
+  const fs::path out = output_path(opt.out);
+  const bool replace = check_output_folder(out, opt.out, opt.overwrite);
+  // Written in a sibling folder and moved into place when complete: an interrupted or failed run leaves <out> as
+  // it was (and at worst a <out>.tmp-* folder, safe to delete).
+  const fs::path staged = make_sibling_folder(out, ".tmp-");
+  try {
+    SynthOptions o = opt;
+    o.out = staged.string();
+    SynthStats st = write_world(o);
+    install_world(staged, out, replace);
+    return st;
+  } catch (...) {
+    remove_or_warn(staged);
+    throw;
+  }
 }
 
 }  // namespace sw::synth

@@ -4,8 +4,11 @@
 //   a semantic map <out>/semantic/samples/CAM_*/*.npz (the image's path with .npz for .jpg; one uint8 member
 //   `semantics`, height x width, the Occ3D class of the surface each pixel sees, 17 = sky), the 2-D labels of
 //   `sparseworld pretrain-backbone`.
+// The world is written into a new folder next to <out> (<out>.tmp-XXXXXX, same file system) and moved into place
+// when complete, so <out> never holds half a world or a mix of two.
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,6 +29,13 @@ struct SynthOptions {
   int lidar_azimuth_steps = 1024;
   bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class of each camera image)
   int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
+  /// Replace a synthetic world already in `out`. Without it a non-empty `out` is a ConfigError. With it, `out` may
+  /// hold only what a world consists of (table folders whose log.json sparseworld synth wrote, samples/, sweeps/,
+  /// gts/, semantic/, splits/, .demo_* files): anything else is a ConfigError and nothing is changed.
+  bool overwrite = false;
+  /// Called after each key frame is written with (key frames written, total), one call at a time, in order, from
+  /// a worker thread. An exception it throws stops the run and propagates from generate(); `out` stays as it was.
+  std::function<void(int done, int total)> on_progress;
 };
 
 /// Path (relative to the dataset root) of the semantic map of a camera image at `image_filename` (a sample_data
@@ -63,6 +73,8 @@ struct SynthStats {
   int samples = 0;
   double seconds = 0;
 };
+/// Writes the world of `opt` to opt.out (see the top of this file and SynthOptions::overwrite). Throws ConfigError
+/// for bad options or an `out` it may not replace, DataError when writing fails; either way `out` is unchanged.
 SynthStats generate(const SynthOptions& opt);
 
 /// 32-hex-character token of a record (deterministic hash of the seed, a kind and indices).

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,9 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/strings.h"
+#include "data/json.h"
+#include "train/evaluator.h"
 
 namespace sw {
 namespace fs = std::filesystem;
@@ -152,6 +156,7 @@ std::string CheckpointManager::epoch_path(int64_t epoch) const {
   return (fs::path(dir_) / ("epoch_" + std::to_string(epoch) + ".pt")).string();
 }
 
+std::string CheckpointManager::latest_path() const { return (fs::path(dir_) / "latest.pt").string(); }
 std::string CheckpointManager::best_path() const { return (fs::path(dir_) / "best.pt").string(); }
 
 std::vector<int64_t> CheckpointManager::epochs_on_disk() const {
@@ -168,21 +173,138 @@ std::vector<int64_t> CheckpointManager::epochs_on_disk() const {
   return out;
 }
 
-void CheckpointManager::on_saved(int64_t epoch) {
-  auto epochs = epochs_on_disk();
-  while (static_cast<int64_t>(epochs.size()) > keep_last_) {
-    std::error_code ec;
-    fs::remove(epoch_path(epochs.front()), ec);
-    epochs.erase(epochs.begin());
+namespace {
+
+/// Make `alias` name the file `target` (same folder) atomically: built under a temporary name, then renamed
+/// over the old alias, so a reader always finds the old or the new one.
+void publish_alias(const fs::path& target, const fs::path& alias, bool symbolic) {
+  const fs::path tmp = alias.string() + ".tmp." + std::to_string(::getpid());
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  ec.clear();
+  if (symbolic) fs::create_symlink(target.filename(), tmp, ec);  // relative: the folder can be moved
+  if (!symbolic || ec) {
+    ec.clear();
+    fs::create_hard_link(target, tmp, ec);
   }
-  const std::string marker = (fs::path(dir_) / "latest.txt").string();
-  std::ofstream(marker + ".tmp") << "epoch_" << epoch << ".pt\n";
-  fs::rename(marker + ".tmp", marker);
+  if (ec) {  // a file system without links
+    ec.clear();
+    fs::copy_file(target, tmp, ec);
+    if (!ec) fsync_path(tmp.string(), false);
+  }
+  if (ec) SW_THROW(Error, "cannot make ", alias.string(), " for ", target.string(), ": ", ec.message());
+  fs::rename(tmp, alias, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    fs::remove(tmp, ec);
+    SW_THROW(Error, "cannot move ", tmp.string(), " into place at ", alias.string(), ": ", why);
+  }
+  fsync_path(alias.parent_path().string(), true);
+}
+
+void write_text_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    if (!out.flush()) SW_THROW(Error, "cannot write ", tmp.string());
+  }
+  fsync_path(tmp.string(), false);
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) SW_THROW(Error, "cannot move ", tmp.string(), " into place at ", path.string(), ": ", ec.message());
+}
+
+std::string json_quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+void CheckpointManager::on_saved(int64_t epoch) {
+  std::vector<int64_t> others;
+  for (int64_t e : epochs_on_disk())
+    if (e != epoch) others.push_back(e);
+  // the new file counts towards keep_last; the oldest others go (by number: a run resumed from an older
+  // checkpoint can leave higher numbers behind, which latest.pt no longer names)
+  while (!others.empty() && static_cast<int64_t>(others.size()) + 1 > keep_last_) {
+    std::error_code ec;
+    fs::remove(epoch_path(others.front()), ec);
+    others.erase(others.begin());
+  }
+  publish_alias(epoch_path(epoch), latest_path(), /*symbolic=*/true);
+  std::error_code ec;
+  fs::remove(fs::path(dir_) / "latest.txt", ec);  // the marker of older versions, replaced by latest.pt
 }
 
 std::string CheckpointManager::latest() const {
+  std::error_code ec;
+  const fs::path link(latest_path());
+  if (fs::is_symlink(link, ec)) {
+    const fs::path target = fs::read_symlink(link, ec);
+    if (!ec) {
+      const fs::path full = target.is_absolute() ? target : link.parent_path() / target;
+      if (fs::is_regular_file(full, ec)) return full.string();
+    }
+  }
   auto epochs = epochs_on_disk();
   return epochs.empty() ? std::string() : epoch_path(epochs.back());
+}
+
+std::optional<BestRecord> CheckpointManager::best() const {
+  const std::string path = (fs::path(dir_) / "best.json").string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  try {
+    json::Document doc = json::Document::from_file(path);
+    const json::Value& v = doc.root();
+    const json::Value* metric = v.find("metric");
+    const json::Value* value = v.find("value");
+    const json::Value* higher = v.find("higher_is_better");
+    const json::Value* epoch = v.find("epoch");
+    if (!metric || metric->type != json::Type::String || !value || value->type != json::Type::Number || !higher ||
+        higher->type != json::Type::Bool || !epoch || epoch->type != json::Type::Number)
+      return std::nullopt;
+    BestRecord r;
+    r.metric = std::string(metric->str);
+    r.value = value->number;
+    r.higher_is_better = higher->boolean;
+    r.epoch = static_cast<int64_t>(epoch->number);
+    // the value is in metrics.json's unit for the metric (percent for the scores); a file without "unit" is
+    // from before that and holds the scores as fractions, converted here so a resumed run compares like with like
+    const json::Value* unit = v.find("unit");
+    if (!unit) {
+      r.value = eval_metric_in_report_units(r.metric, r.value);
+    } else if (unit->type != json::Type::String || std::string(unit->str) != eval_metric_unit(r.metric)) {
+      return std::nullopt;  // a unit this version does not write for the metric: start over
+    }
+    return r;
+  } catch (const Error&) {
+    return std::nullopt;  // unreadable: the next evaluation writes a fresh one
+  }
+}
+
+bool CheckpointManager::update_best(int64_t epoch, const std::string& metric, double value, bool higher_is_better) {
+  if (!std::isfinite(value)) return false;
+  std::error_code ec;
+  const auto prev = best();
+  if (prev && prev->metric == metric && prev->higher_is_better == higher_is_better && fs::exists(best_path(), ec)) {
+    const bool better = higher_is_better ? value > prev->value : value < prev->value;
+    if (!better) return false;
+  }
+  publish_alias(epoch_path(epoch), best_path(), /*symbolic=*/false);
+  write_text_atomically(fs::path(dir_) / "best.json",
+                        "{\"metric\": " + json_quoted(metric) + ", \"value\": " + format_double(value) +
+                            ", \"unit\": " + json_quoted(eval_metric_unit(metric)) +
+                            ", \"higher_is_better\": " + (higher_is_better ? "true" : "false") +
+                            ", \"epoch\": " + std::to_string(epoch) + ", \"checkpoint\": " +
+                            json_quoted(fs::path(epoch_path(epoch)).filename().string()) + "}\n");
+  return true;
 }
 
 }  // namespace sw

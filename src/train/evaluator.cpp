@@ -28,25 +28,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// mIoU / IoU of predicting one constant label everywhere, from the GT label histogram alone.
-std::pair<double, double> constant_prediction_scores(const std::vector<int64_t>& gt_hist, int64_t label) {
-  const int64_t free = static_cast<int64_t>(gt_hist.size()) - 1;
-  int64_t total = 0;
-  for (auto h : gt_hist) total += h;
-  double sum = 0;
-  int n = 0;
-  for (int64_t c = 0; c < free; ++c) {
-    const int64_t union_ = c == label ? total : gt_hist[c];
-    if (union_ == 0) continue;
-    sum += c == label ? static_cast<double>(gt_hist[c]) / union_ : 0.0;
-    ++n;
-  }
-  const double miou = n ? sum / n : std::nan("");
-  const int64_t occupied = total - gt_hist[free];
-  const double iou = label == free ? 0.0 : (total ? static_cast<double>(occupied) / total : std::nan(""));
-  return {miou, iou};
-}
-
 std::string json_number(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream os;
@@ -55,41 +36,30 @@ std::string json_number(double v) {
   return os.str();
 }
 
-/// (F, 2) cumulative waypoints of the current LiDAR frame (x right, y forward; z = 0) -> current ego frame
-/// (x forward, y left) with the sample's ego2lidar (4, 4).
-torch::Tensor lidar_waypoints_to_ego(const torch::Tensor& wp_lidar, const torch::Tensor& ego2lidar) {
-  const auto lidar2ego = torch::inverse(ego2lidar.to(torch::kCPU, torch::kFloat64));
-  const int64_t f = wp_lidar.size(0);
-  const auto hom = torch::cat({wp_lidar.to(torch::kCPU, torch::kFloat64), torch::zeros({f, 1}, torch::kFloat64),
-                               torch::ones({f, 1}, torch::kFloat64)},
-                              1);
-  return torch::matmul(hom, lidar2ego.t()).narrow(1, 0, 2).to(torch::kFloat32);
-}
-
-/// <out>/trajectories.json = {"<token>": [[x, y] x F]}: the cumulative planned waypoints in the current EGO frame
-/// (x forward, y left), m — the prediction-folder contract shared with `infer` and read by `visualize`
-/// (src/viz/visualize.h). (`eval-plan --pred` takes LiDAR-frame waypoints instead.)
-void write_trajectories_json(const std::string& out_dir, const std::map<std::string, torch::Tensor>& plans) {
-  fs::create_directories(out_dir);
-  const std::string path = (fs::path(out_dir) / "trajectories.json").string();
-  std::ofstream js(path);
-  SW_CHECK_DATA(js.good(), "cannot write '", path, "'");
-  js << "{";
-  bool first = true;
-  for (const auto& [token, wp] : plans) {
-    const auto a = wp.to(torch::kFloat).contiguous();
-    const float* p = a.data_ptr<float>();
-    js << (first ? "\n" : ",\n") << "  \"" << token << "\": [";
-    for (int64_t s = 0; s < a.size(0); ++s)
-      js << (s ? ", " : "") << "[" << json_number(p[2 * s]) << ", " << json_number(p[2 * s + 1]) << "]";
-    js << "]";
-    first = false;
-  }
-  js << "\n}\n";
-  SW_CHECK_DATA(js.good(), "error writing '", path, "'");
+/// The sample's lidar2ego (LIDAR_TOP -> ego) from its float32 ego2lidar, inverted in double.
+Eigen::Matrix4d lidar2ego_of(const torch::Tensor& ego2lidar) {
+  const auto e = ego2lidar.to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto a = e.accessor<double, 2>();
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = a[r][c];
+  return m.inverse();
 }
 
 }  // namespace
+
+std::string eval_metric_unit(const std::string& key) {
+  auto starts = [&](const char* p) { return key.rfind(p, 0) == 0; };
+  if (starts("plan/l2_")) return "m";
+  if (starts("occupied_voxels/")) return "voxels per sample";
+  if (key == "diagnostics/point_class/classes_present") return "count";
+  if (key == "diagnostics/blank_cameras/score_change") return "probability";
+  return "percent";  // mIoU, IoU, baselines, collision rates, the diagnostics' shares
+}
+
+double eval_metric_in_report_units(const std::string& key, double value) {
+  return eval_metric_unit(key) == "percent" ? 100 * value : value;
+}
 
 EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
   const std::string split = opts.split.empty() ? cfg.data.val_split : opts.split;
@@ -116,11 +86,9 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   const VoxelizeOptions vox = VoxelizeOptions::from_config(cfg.model, cfg.eval);
 
   ForecastOccEvaluator ev(cfg.eval.horizons), copy_baseline(cfg.eval.horizons);
-  std::map<int64_t, std::vector<int64_t>> gt_hist;
-  for (auto h : cfg.eval.horizons) gt_hist[h].assign(kOccNumClasses, 0);
   std::map<int64_t, int64_t> pred_occupied;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
   std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
-  std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json)
+  std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json, for visualize)
   double image_score_change = 0, image_voxel_change = 0;  // the blank-camera diagnostic of the first sample
   // Threshold-free semantics of the current frame: every predicted point's arg-max class against the label of its
   // nearest GT point (the loss's target), per target class, summed over samples.
@@ -187,9 +155,6 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       ev.add(h, gt, pred[h], {}, s.token);
       copy_baseline.add(h, gt, pred[0], {}, s.token);
       pred_occupied[h] += (pred[h] != kOccNumClasses - 1).sum().item<int64_t>();
-      auto counts = torch::bincount(gt.reshape({-1}).to(torch::kLong), {}, kOccNumClasses);
-      auto* c = counts.data_ptr<int64_t>();
-      for (int64_t j = 0; j < kOccNumClasses; ++j) gt_hist[h][j] += c[j];
     }
     if (opts.save_predictions && !opts.out_dir.empty()) {
       for (auto& [k, grid] : pred) {
@@ -204,11 +169,14 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       }
     }
     plan_preds[s.token] = torch::cumsum(out.traj[0].cpu(), 0);
-    if (opts.save_predictions) plan_ego[s.token] = lidar_waypoints_to_ego(plan_preds[s.token], s.ego2lidar);
+    if (opts.save_predictions) plan_ego[s.token] = plan_lidar_to_ego(plan_preds[s.token], lidar2ego_of(s.ego2lidar));
     progress.update(i + 1, {});
   }
   progress.finish();
-  if (opts.save_predictions && !opts.out_dir.empty()) write_trajectories_json(opts.out_dir, plan_ego);
+  if (opts.save_predictions && !opts.out_dir.empty()) {
+    fs::create_directories(opts.out_dir);
+    write_plan_file((fs::path(opts.out_dir) / "trajectories.json").string(), plan_ego, PlanFrame::kEgo);
+  }
 
   EvalSummary sum;
   sum.num_samples = n;
@@ -218,19 +186,17 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["iou/" + key] = ev.at(h).geometric_iou();
     sum.scalars["baseline_copy/miou/" + key] = copy_baseline.at(h).miou();
     sum.scalars["baseline_copy/iou/" + key] = copy_baseline.at(h).geometric_iou();
-    auto [free_miou, free_iou] = constant_prediction_scores(gt_hist[h], kOccNumClasses - 1);
-    int64_t mode = 0;
-    for (int64_t c = 1; c < kOccNumClasses - 1; ++c)
-      if (gt_hist[h][c] > gt_hist[h][mode]) mode = c;
-    auto [mf_miou, mf_iou] = constant_prediction_scores(gt_hist[h], mode);
-    sum.scalars["baseline_all_free/miou/" + key] = free_miou;
-    sum.scalars["baseline_all_free/iou/" + key] = free_iou;
-    sum.scalars["baseline_most_frequent/miou/" + key] = mf_miou;
-    sum.scalars["baseline_most_frequent/iou/" + key] = mf_iou;
+    const OccConfusion all_free = ev.at(h).constant_prediction(kOccFreeLabel);
+    const OccConfusion most_frequent = ev.at(h).constant_prediction(ev.at(h).most_frequent_gt_class());
+    sum.scalars["baseline_all_free/miou/" + key] = all_free.miou();
+    sum.scalars["baseline_all_free/iou/" + key] = all_free.geometric_iou();
+    sum.scalars["baseline_most_frequent/miou/" + key] = most_frequent.miou();
+    sum.scalars["baseline_most_frequent/iou/" + key] = most_frequent.geometric_iou();
     // mean occupied voxels per sample, predicted and GT
     sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_occupied[h]) / static_cast<double>(n);
+    const auto gt_counts = ev.at(h).gt_counts();
     sum.scalars["occupied_voxels/gt/" + key] =
-        static_cast<double>(std::accumulate(gt_hist[h].begin(), gt_hist[h].end() - 1, int64_t(0))) / static_cast<double>(n);
+        static_cast<double>(std::accumulate(gt_counts.begin(), gt_counts.end() - 1, int64_t(0))) / static_cast<double>(n);
   }
   {
     const int64_t total = std::accumulate(point_targets.begin(), point_targets.end(), int64_t(0));
@@ -270,8 +236,9 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     fs::create_directories(opts.out_dir);
     ReportInfo info{occ_protocol(cfg.eval.mask), split + " (" + std::to_string(n) + " samples)", config_hash(cfg),
                     opts.checkpoint_name};
-    std::ofstream(fs::path(opts.out_dir) / "forecast_table.md") << occ_table_markdown(ev, info);
-    std::ofstream(fs::path(opts.out_dir) / "forecast_table.csv") << occ_table_csv(ev, info);
+    const auto baselines = occ_standard_baselines(ev, copy_baseline);
+    std::ofstream(fs::path(opts.out_dir) / "forecast_table.md") << occ_table_markdown(ev, info, baselines);
+    std::ofstream(fs::path(opts.out_dir) / "forecast_table.csv") << occ_table_csv(ev, info, baselines);
     ReportInfo pinfo = info;
     pinfo.protocol = "planning: ST-P3 (average up to T) and UniAD (value at T); obstacles from nuScenes boxes";
     std::ofstream(fs::path(opts.out_dir) / "planning_table.md") << plan_table_markdown(plan.result, pinfo);
@@ -280,10 +247,17 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     std::ofstream js(sum.metrics_json_path);
     js << "{\n  \"protocol\": \"" << info.protocol << "\",\n  \"split\": \"" << split << "\",\n  \"num_samples\": " << n
        << ",\n  \"config_hash\": \"" << info.config_hash << "\",\n  \"checkpoint\": \"" << opts.checkpoint_name
-       << "\",\n  \"metrics\": {";
+       << "\",\n  \"units\": {";
+    // every value in the unit named for its key (scores and shares in percent, as the tables print them)
     bool first = true;
     for (const auto& [k, v] : sum.scalars) {
-      js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(v);
+      js << (first ? "\n" : ",\n") << "    \"" << k << "\": \"" << eval_metric_unit(k) << "\"";
+      first = false;
+    }
+    js << "\n  },\n  \"metrics\": {";
+    first = true;
+    for (const auto& [k, v] : sum.scalars) {
+      js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(eval_metric_in_report_units(k, v));
       first = false;
     }
     js << "\n  },\n  \"planning\": " << plan_result_json(plan) << "\n}\n";
@@ -297,6 +271,16 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
                             sum.scalars["occupied_voxels/pred/" + key], sum.scalars["occupied_voxels/gt/" + key]);
   }
   spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
+  std::string vs_line;
+  for (auto h : cfg.eval.horizons) {
+    if (h == 0) continue;
+    const std::string key = horizon_key(h);
+    vs_line += fmt::format("{}{} {:.2f} / {:.2f} / {:.2f}", vs_line.empty() ? "" : ", ", key,
+                           100 * sum.scalars["miou/" + key], 100 * sum.scalars["baseline_copy/miou/" + key],
+                           100 * sum.scalars["baseline_most_frequent/miou/" + key]);
+  }
+  if (!vs_line.empty())
+    spdlog::info("eval: forecast mIoU (%), model / copy current frame / most frequent class: {}", vs_line);
   const auto blank_msg = fmt::format(
       "eval: blank cameras (first sample) change the current-frame class scores by {:.2g} on average and the labels of "
       "{:.2f} % of its occupied voxels", image_score_change, 100 * image_voxel_change);

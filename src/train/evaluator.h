@@ -15,9 +15,10 @@ struct EvalRunOptions {
   std::string split;                 ///< "" = data.val_split
   std::string out_dir;               ///< metrics.json, forecast_table.{md,csv}, planning_table.{md,csv}
   std::string checkpoint_name;       ///< printed on every table
-  /// <out_dir>/predictions/<k>/<token>.npz (Occ3D format, k = 0..F) and <out_dir>/trajectories.json
-  /// ({"<token>": [[x, y] x F]}, cumulative planned waypoints, current ego frame (x forward, y left), m): the
-  /// prediction-folder contract shared with `infer`, read by `visualize`
+  /// <out_dir>/predictions/<k>/<token>.npz (Occ3D format, k = 0..F) and <out_dir>/trajectories.json (the
+  /// cumulative planned waypoints in the current ego frame (x forward, y left), m, with the header of
+  /// eval/plan_eval.h that says so): the prediction-folder layout shared with `infer`, read by `visualize`,
+  /// `eval-occ` and `eval-plan`
   bool save_predictions = false;
   /// 0 = all; else this many samples spread evenly over the split (sample i * size / N, in drive order), so that
   /// a quick evaluation sees every scene instead of the first one
@@ -27,9 +28,19 @@ struct EvalRunOptions {
 
 struct EvalSummary {
   int64_t num_samples = 0;
-  std::map<std::string, double> scalars;  ///< e.g. "miou/0s", "iou/1s", "miou/avg", "baseline_copy/miou/1s", "plan/l2_stp3/1s"
+  /// e.g. "miou/0s", "iou/1s", "miou/avg", "baseline_copy/miou/1s", "plan/l2_stp3/1s", as computed: scores and
+  /// shares as fractions in [0, 1]; metrics.json and the trainer's `eval/<key>` scalars hold them in the units of
+  /// eval_metric_unit() (eval_metric_in_report_units)
+  std::map<std::string, double> scalars;
   std::string metrics_json_path;
 };
+
+/// Unit of a scalar in metrics.json: "percent" (mIoU, IoU, baselines, collision rates, the diagnostics'
+/// shares), "m" (plan/l2_*), "voxels per sample" (occupied_voxels/*), "count"
+/// (diagnostics/point_class/classes_present) or "probability" (diagnostics/blank_cameras/score_change).
+std::string eval_metric_unit(const std::string& key);
+/// `value` of EvalSummary::scalars in the unit of eval_metric_unit(key) (x100 for "percent").
+double eval_metric_in_report_units(const std::string& key, double value);
 
 /// Evaluate `model` (already on its device, weights loaded) for `cfg`.
 EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts);

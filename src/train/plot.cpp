@@ -4,10 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <regex>
 
 #include "core/error.h"
 #include "data/json.h"
+#include "train/evaluator.h"
 
 #ifdef SW_HAVE_OPENCV
 #include <opencv2/core.hpp>
@@ -17,10 +20,13 @@
 
 namespace sw {
 
-std::map<std::string, Curve> read_log_curves(const std::string& path, const std::string& kind) {
+namespace {
+
+/// Call fn(line object, its "step", "file:line") for every line of `kind` of the log.
+template <class F>
+void for_each_log_line(const std::string& path, const std::string& kind, F&& fn) {
   std::ifstream in(path);
   if (!in) SW_THROW(DataError, "cannot open training log '", path, "'");
-  std::map<std::string, Curve> out;
   std::string line;
   int64_t line_no = 0;
   while (std::getline(in, line)) {
@@ -34,14 +40,77 @@ std::map<std::string, Curve> read_log_curves(const std::string& path, const std:
     if (!k || k->type != json::Type::String || k->str != kind) continue;
     const json::Value* step = v.find("step");
     if (!step || step->type != json::Type::Number) SW_THROW(DataError, name, ": no numeric \"step\"");
+    fn(v, step->number, name);
+  }
+}
+
+}  // namespace
+
+std::map<std::string, Curve> read_log_curves(const std::string& path, const std::string& kind) {
+  std::map<std::string, Curve> out;
+  for_each_log_line(path, kind, [&](const json::Value& v, double step, const std::string&) {
     for (const auto& [key, val] : v.members) {
       if (key == "step" || key == "epoch" || val.type != json::Type::Number || !std::isfinite(val.number)) continue;
       Curve& c = out[std::string(key)];
-      c.x.push_back(step->number);
+      c.x.push_back(step);
       c.y.push_back(val.number);
     }
-  }
+  });
   return out;
+}
+
+std::vector<PhaseMark> read_phase_marks(const std::string& path) {
+  static const std::string kFinetune = "finetune: forecast terms added";
+  struct EpochLine {
+    double step;
+    std::string phase;
+    double forecast_steps;
+  };
+  std::vector<EpochLine> epochs;
+  for_each_log_line(path, "epoch", [&](const json::Value& v, double step, const std::string&) {
+    const json::Value* phase = v.find("phase");
+    const json::Value* k = v.find("forecast_steps");
+    if (!phase || phase->type != json::Type::String) return;
+    epochs.push_back({step, std::string(phase->str), k && k->type == json::Type::Number ? k->number : 0.0});
+  });
+  std::vector<PhaseMark> marks;
+  if (!epochs.empty()) {
+    for (size_t i = 1; i < epochs.size(); ++i) {
+      const EpochLine &a = epochs[i - 1], &b = epochs[i];
+      if (a.phase == "pretrain" && b.phase == "finetune")
+        marks.push_back({b.step, kFinetune, true});
+      else if (a.phase == "finetune" && b.phase == "finetune" && b.forecast_steps > a.forecast_steps)
+        marks.push_back({b.step, "K=" + std::to_string(static_cast<int64_t>(b.forecast_steps)), false});
+    }
+    return marks;
+  }
+  // older logs: forecast term k of the curriculum is logged with weight 0 before its phase, so its first non-zero
+  // value follows the boundary; the trainer logs every epoch's last step, the boundary itself
+  const auto train = read_log_curves(path, "train");
+  std::vector<double> logged;
+  for (const auto& [key, c] : train) logged.insert(logged.end(), c.x.begin(), c.x.end());
+  std::sort(logged.begin(), logged.end());
+  std::map<int64_t, double> first_nonzero;  // forecast step k -> first step with a non-zero term
+  static const std::regex re("train/loss/fu([0-9]+)\\..*");
+  for (const auto& [key, c] : train) {
+    std::smatch m;
+    if (!std::regex_match(key, m, re)) continue;
+    const int64_t k = std::stoll(m[1]);
+    for (size_t i = 0; i < c.x.size(); ++i)
+      if (c.y[i] != 0) {
+        auto it = first_nonzero.find(k);
+        if (it == first_nonzero.end() || c.x[i] < it->second) first_nonzero[k] = c.x[i];
+        break;
+      }
+  }
+  for (const auto& [k, first] : first_nonzero) {
+    auto it = std::lower_bound(logged.begin(), logged.end(), first);
+    if (it == logged.begin()) continue;  // forecasts from the first logged step on: no change to mark
+    const double boundary = *std::prev(it);
+    if (!marks.empty() && boundary <= marks.back().step) continue;
+    marks.push_back({boundary, k == 1 ? kFinetune : "K=" + std::to_string(k), k == 1});
+  }
+  return marks;
 }
 
 Curve smooth_curve(const Curve& c, int window) {
@@ -85,8 +154,12 @@ std::string tick_text(double v) {
   return buf;
 }
 
+// the start of finetuning; the curriculum's further steps in grey
+const cv::Scalar kPhaseColor{90, 30, 150};
+const cv::Scalar kCurriculumColor{150, 150, 150};
+
 void draw_panel(cv::Mat& img, const cv::Rect& area, const std::string& title, const std::vector<Line>& lines, bool log_y,
-                double x0, double x1, const std::string& x_label) {
+                double x0, double x1, const std::string& x_label, const std::vector<PhaseMark>& marks) {
   const int left = 90, right = 230, top = 34, bottom = 44;
   const cv::Rect plot(area.x + left, area.y + top, area.width - left - right, area.height - top - bottom);
   const auto font = cv::FONT_HERSHEY_SIMPLEX;
@@ -135,6 +208,15 @@ void draw_panel(cv::Mat& img, const cv::Rect& area, const std::string& title, co
   if (log_y)
     cv::putText(img, "(log scale)", {area.x + left + 8 + static_cast<int>(title.size()) * 11, area.y + 22}, font, 0.45,
                 {90, 90, 90}, 1, cv::LINE_AA);
+  // phase changes: dashed vertical lines under the curves, labels over them
+  auto visible = [&](const PhaseMark& m) { return m.step >= x0 && m.step <= x1; };
+  for (const auto& m : marks) {
+    if (!visible(m)) continue;
+    const int xx = px(m.step);
+    for (int y = plot.y; y < plot.y + plot.height; y += 9)
+      cv::line(img, {xx, y}, {xx, std::min(y + 5, plot.y + plot.height)}, m.major ? kPhaseColor : kCurriculumColor,
+               m.major ? 2 : 1);
+  }
   // curves
   int legend_row = 0;
   for (const auto& l : lines) {
@@ -150,6 +232,37 @@ void draw_panel(cv::Mat& img, const cv::Rect& area, const std::string& title, co
     cv::line(img, {plot.x + plot.width + 12, ly - 4}, {plot.x + plot.width + 36, ly - 4}, l.color, 3, cv::LINE_AA);
     cv::putText(img, l.label, {plot.x + plot.width + 42, ly}, font, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   }
+  for (const auto& m : marks) {
+    if (!visible(m)) continue;
+    const double scale = m.major ? 0.45 : 0.38;
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(m.label, font, scale, 1, &base);
+    const int xx = px(m.step);
+    // right of the line, or left of it near the right edge; the curriculum's labels along the bottom
+    const int tx = xx + 5 + ts.width <= plot.x + plot.width ? xx + 5 : xx - 5 - ts.width;
+    const int ty = m.major ? plot.y + 16 : plot.y + plot.height - 6;
+    cv::putText(img, m.label, {tx, ty}, font, scale, m.major ? kPhaseColor : cv::Scalar(110, 110, 110), 1, cv::LINE_AA);
+  }
+}
+
+/// The "eval" curves in the units of metrics.json (scores in percent, L2 in metres). A line with a "units"
+/// object is in them already; an older line without one holds the scores and shares as fractions, scaled here
+/// line by line, so a log that a resumed run continued after the change plots as one curve.
+std::map<std::string, Curve> read_eval_curves_in_report_units(const std::string& path) {
+  std::map<std::string, Curve> out;
+  for_each_log_line(path, "eval", [&](const json::Value& v, double step, const std::string&) {
+    const bool fractions = v.find("units") == nullptr;
+    for (const auto& [key, val] : v.members) {
+      if (key == "step" || key == "epoch" || val.type != json::Type::Number || !std::isfinite(val.number)) continue;
+      const std::string name(key);
+      double y = val.number;
+      if (fractions && name.rfind("eval/", 0) == 0) y = eval_metric_in_report_units(name.substr(5), y);
+      Curve& c = out[name];
+      c.x.push_back(step);
+      c.y.push_back(y);
+    }
+  });
+  return out;
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {
@@ -161,8 +274,9 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 std::vector<std::string> plot_learning_curves(const std::string& jsonl_path, const std::string& png_path,
                                               const PlotOptions& o) {
   const auto train = read_log_curves(jsonl_path, "train");
-  const auto eval = read_log_curves(jsonl_path, "eval");
+  const auto eval = read_eval_curves_in_report_units(jsonl_path);
   SW_CHECK_DATA(!train.empty(), "training log '", jsonl_path, "' has no \"kind\":\"train\" lines");
+  const auto marks = read_phase_marks(jsonl_path);
   double x0 = std::numeric_limits<double>::infinity(), x1 = -x0;
   for (const auto* m : {&train, &eval})
     for (const auto& [k, c] : *m)
@@ -223,9 +337,7 @@ std::vector<std::string> plot_learning_curves(const std::string& jsonl_path, con
     for (const auto& [k, c] : eval) {
       const bool score = k.find("miou/") != std::string::npos || k.find("iou/") != std::string::npos;
       if (!score || k.find("baseline") != std::string::npos) continue;
-      Curve pct = c;
-      for (auto& y : pct.y) y *= 100;
-      p.lines.push_back({k.substr(k.find('/') + 1) + " %", pct, kColors[ci++ % 10], 2, true});
+      p.lines.push_back({k.substr(k.find('/') + 1) + " %", c, kColors[ci++ % 10], 2, true});
       if (p.lines.size() >= 10) break;
     }
     if (!p.lines.empty()) panels.push_back(std::move(p));
@@ -236,7 +348,7 @@ std::vector<std::string> plot_learning_curves(const std::string& jsonl_path, con
   std::vector<std::string> titles;
   for (size_t i = 0; i < panels.size(); ++i) {
     draw_panel(img, cv::Rect(0, static_cast<int>(i) * o.panel_height, o.width, o.panel_height), panels[i].title,
-               panels[i].lines, panels[i].log_y, x0, x1, "optimiser step");
+               panels[i].lines, panels[i].log_y, x0, x1, "optimiser step", marks);
     titles.push_back(panels[i].title);
   }
   bool ok = false;

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -24,22 +25,31 @@ std::string Progress::format_duration(double s) {
   return buf;
 }
 
-void Progress::update(int64_t done, const std::vector<std::pair<std::string, double>>& scalars) {
-  if (!enabled_) return;
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0 ? done / elapsed : 0;
+std::string Progress::status(int64_t done, double elapsed, const std::vector<std::pair<std::string, double>>& scalars) const {
+  const double rate = elapsed > 0 ? static_cast<double>(done - start_done_) / elapsed : 0;
   std::ostringstream os;
   os << label_ << " " << done;
   if (total_ > 0) os << "/" << total_;
   char r[32];
   std::snprintf(r, sizeof(r), " %.2f it/s", rate);
   os << r;
-  if (total_ > 0 && rate > 0) os << " ETA " << format_duration((total_ - done) / rate);
+  if (total_ > 0 && rate > 0) {
+    const int64_t left = std::max<int64_t>(0, total_ - done);
+    os << " ETA " << format_duration(static_cast<double>(left) / rate);
+    if (after_ >= 0) os << ", run ETA " << format_duration(static_cast<double>(left + after_) / rate);
+  }
   for (const auto& [k, v] : scalars) {
     char b[64];
     std::snprintf(b, sizeof(b), " %s=%.4g", k.c_str(), v);
     os << b;
   }
+  return os.str();
+}
+
+void Progress::update(int64_t done, const std::vector<std::pair<std::string, double>>& scalars) {
+  if (!enabled_) return;
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const std::string text = status(done, elapsed, scalars);
   if (tty_) {
     const int width = 28;
     std::string bar;
@@ -47,11 +57,11 @@ void Progress::update(int64_t done, const std::vector<std::pair<std::string, dou
       int filled = static_cast<int>(width * std::min<double>(1.0, static_cast<double>(done) / total_));
       bar = "[" + std::string(filled, '#') + std::string(width - filled, '.') + "] ";
     }
-    std::fprintf(stderr, "\r\033[K%s%s", bar.c_str(), os.str().c_str());
+    std::fprintf(stderr, "\r\033[K%s%s", bar.c_str(), text.c_str());
     std::fflush(stderr);
     drawn_ = true;
   } else if (done % every_ == 0 || done == total_) {
-    spdlog::info("{}", os.str());
+    spdlog::info("{}", text);
   }
 }
 

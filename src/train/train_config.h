@@ -60,6 +60,7 @@ struct TrainConfig {
   int64_t log_interval = 10;
   int64_t eval_interval = 0;             ///< epochs between evaluations (+ after the last), 0 = none
   int64_t eval_max_samples = 0;          ///< evaluation hook: samples spread evenly over the split, 0 = all
+  std::string best_metric = "miou/avg";  ///< evaluation scalar that picks checkpoints/best.pt ("" = no best.pt)
   int64_t checkpoint_interval = 1;       ///< epochs between checkpoints
   int64_t keep_last = 3;
   int64_t max_bad_steps = 5;             ///< consecutive non-finite losses before stopping
@@ -94,8 +95,13 @@ struct TrainConfig {
             "run sparseworld eval)", cfg::at_least(0));
     v.field("eval_max_samples", eval_max_samples,
             "evaluation hook: this many samples spread evenly over data.val_split (0 = all)", cfg::at_least(0));
-    v.field("checkpoint_interval", checkpoint_interval, "epochs between checkpoints", cfg::between(1, 100000));
-    v.field("keep_last", keep_last, "checkpoints kept besides the best", cfg::between(1, 1000));
+    v.field("best_metric", best_metric,
+            "with eval_interval > 0: the evaluation score that picks checkpoints/best.pt: miou/H or iou/H (H one of "
+            "eval.horizons as 0s, 1s, 2s, 3s, or avg), higher is better; plan/l2_stp3/T, plan/l2_uniad/T, "
+            "plan/col_stp3/T or plan/col_uniad/T (T = 1s, 2s, 3s), lower is better; empty = no best.pt");
+    v.field("checkpoint_interval", checkpoint_interval,
+            "epochs between checkpoints (with best_metric set, an epoch that evaluates writes one too)", cfg::between(1, 100000));
+    v.field("keep_last", keep_last, "epoch checkpoints kept (latest.pt and best.pt are extra names)", cfg::between(1, 1000));
     v.field("max_bad_steps", max_bad_steps, "consecutive non-finite losses before stopping", cfg::between(1, 1000000));
     v.section("loss", loss, "loss terms (spec 6)");
   }

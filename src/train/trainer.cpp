@@ -8,14 +8,17 @@
 #include <fstream>
 #include <numeric>
 #include <optional>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/strings.h"
 #include "core/torch_compat.h"
 #include "data/dataset.h"
 #include "data/image.h"
 #include "data/loader.h"
 #include "data/nuscenes_tables.h"
+#include "eval/occ_metrics.h"
 #include "losses/loss_options.h"
 #include "models/sparse_world.h"
 #include "train/checkpoint.h"
@@ -37,7 +40,8 @@ namespace fs = std::filesystem;
 bool config_change_allowed_on_resume(const std::string& key) {
   // bookkeeping that does not change what is computed
   static const char* kAllowed[] = {"work_dir", "data.num_workers", "data.prefetch", "train.log_interval",
-                                   "train.eval_interval", "train.eval_max_samples", "train.checkpoint_interval", "train.keep_last",
+                                   "train.eval_interval", "train.eval_max_samples", "train.best_metric",
+                                   "train.checkpoint_interval", "train.keep_last",
                                    "data.dataroot", "data.occ_root", "data.cache_index"};
   for (const char* a : kAllowed)
     if (key == a) return true;
@@ -86,8 +90,22 @@ torch::Device pick_device(const std::string& name, const DistEnv& env) {
 class JsonlLog {
  public:
   explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
-  void write(const std::string& kind, int64_t step, int64_t epoch, const std::map<std::string, double>& values) {
+  /// `epoch` is 1-based, as the log's "epoch N/E" and the checkpoint names; `texts` are plain words (no escaping);
+  /// `units` (value name -> unit word), when given, becomes the line's "units" object.
+  void write(const std::string& kind, int64_t step, int64_t epoch, const std::map<std::string, double>& values,
+             const std::map<std::string, std::string>& texts = {},
+             const std::map<std::string, std::string>& units = {}) {
     out_ << "{\"kind\":\"" << kind << "\",\"step\":" << step << ",\"epoch\":" << epoch;
+    for (const auto& [k, v] : texts) out_ << ",\"" << k << "\":\"" << v << "\"";
+    if (!units.empty()) {
+      out_ << ",\"units\":{";
+      bool first = true;
+      for (const auto& [k, u] : units) {
+        out_ << (first ? "" : ",") << "\"" << k << "\":\"" << u << "\"";
+        first = false;
+      }
+      out_ << "}";
+    }
     for (const auto& [k, v] : values) out_ << ",\"" << k << "\":" << (std::isfinite(v) ? format_double(v) : "null");
     out_ << "}\n";
     out_.flush();
@@ -97,7 +115,82 @@ class JsonlLog {
   std::ofstream out_;
 };
 
+/// The run folder's log.txt as a sink of the program's logger while train() runs, removed when it returns, so
+/// that a process training twice (a test) does not keep writing the first run's log.
+class RunLogFile {
+ public:
+  RunLogFile() = default;
+  RunLogFile(const RunLogFile&) = delete;
+  RunLogFile& operator=(const RunLogFile&) = delete;
+  void open(const std::string& path) {
+    log::add_file(path);
+    sink_ = spdlog::default_logger()->sinks().back();
+  }
+  ~RunLogFile() {
+    if (!sink_) return;
+    auto& sinks = spdlog::default_logger()->sinks();
+    sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
+  }
+
+ private:
+  spdlog::sink_ptr sink_;
+};
+
+/// Replace `path` by `text` through a temporary file, so an interrupted write leaves the old text.
+void write_file_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    SW_CHECK(static_cast<bool>(out.flush()), "cannot write ", tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
 }  // namespace
+
+bool best_metric_higher_is_better(const Config& cfg) {
+  const std::string& m = cfg.train.best_metric;
+  std::vector<std::string> valid;
+  bool future = false;
+  for (auto h : cfg.eval.horizons) {
+    valid.push_back("miou/" + horizon_key(h));
+    valid.push_back("iou/" + horizon_key(h));
+    future = future || h > 0;
+  }
+  if (future) {  // the averages are over the forecast horizons
+    valid.push_back("miou/avg");
+    valid.push_back("iou/avg");
+  }
+  const size_t occupancy_scores = valid.size();
+  for (const char* protocol : {"l2_stp3", "l2_uniad", "col_stp3", "col_uniad"})
+    for (const char* t : {"1s", "2s", "3s"}) valid.push_back(std::string("plan/") + protocol + "/" + t);
+  const auto it = std::find(valid.begin(), valid.end(), m);
+  if (it == valid.end()) {
+    const std::string hint = closest_match(m, valid);
+    SW_THROW(ConfigError, "config key 'train.best_metric': '", m, "' is not a score the evaluation reports",
+             hint.empty() ? std::string() : " (did you mean '" + hint + "'?)", "; one of: ", join(valid, ", "));
+  }
+  return static_cast<size_t>(it - valid.begin()) < occupancy_scores;
+}
+
+std::string describe_result(const TrainResult& r) {
+  std::ostringstream os;
+  const std::string last = r.last_checkpoint.empty() ? std::string("none") : r.last_checkpoint;
+  if (r.already_complete) {
+    os << "train: the run is complete (" << r.epochs_completed << "/" << r.epochs_total << " epochs, " << r.global_step
+       << " steps); nothing to train. Last checkpoint: " << last
+       << " (to train on, raise train.epochs and pass --allow-config-change)";
+  } else if (r.epochs_completed < r.epochs_total) {
+    os << "train: stopped in epoch " << r.epochs_completed + 1 << "/" << r.epochs_total << " after " << r.global_step
+       << " steps (" << r.skipped_steps << " skipped); last checkpoint " << last << "; continue with --resume auto";
+  } else {
+    os << "train: done: " << r.epochs_done << " epoch(s) in this run, " << r.epochs_completed << "/" << r.epochs_total
+       << " complete, " << r.global_step << " steps (" << r.skipped_steps << " skipped); last checkpoint " << last;
+  }
+  if (!r.best_checkpoint.empty()) os << "; best " << r.best_checkpoint;
+  return os.str();
+}
 
 TrainResult train(const Config& cfg, const TrainOptions& opts) {
   const DistEnv env = DistEnv::from_env();
@@ -110,28 +203,69 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
 
   const fs::path work(cfg.work_dir);
   const std::string ckpt_dir = (work / "checkpoints").string();
-  if (main_rank) {
-    fs::create_directories(work);
-    log::add_file((work / "log.txt").string());
-    std::ofstream(work / "config.yaml") << to_yaml(cfg);
-  }
-  spdlog::info("train: work_dir {}, device {}, {} process(es) ({}), config {}", cfg.work_dir, device.str(),
-               env.world_size, collective->backend(), config_hash(cfg));
+  CheckpointManager ckpts(ckpt_dir, cfg.train.keep_last);
 
-  // ---- data ---------------------------------------------------------------------------------------
-  auto tables = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
+  // ---- up-front checks: nothing in the work dir is created or changed before these have passed --------
+  int64_t start_epoch = 0, start_iter = 0, global_step = 0;  // start_epoch: 0-based index of the next epoch
+  const std::string resume_path = opts.resume == "auto" ? ckpts.latest() : opts.resume;
+  std::optional<CheckpointReader> resume;
+  if (!resume_path.empty()) {
+    resume.emplace(resume_path);
+    const std::string saved = resume->text("meta/config_yaml");
+    auto diffs = config_differences(saved, to_yaml(cfg));
+    if (!diffs.empty() && !opts.allow_config_change) {
+      std::string list;
+      for (const auto& d : diffs) list += "\n  " + d;
+      SW_THROW(ConfigError, "resuming ", resume_path, " with a different config (pass --allow-config-change to accept):", list);
+    }
+    start_epoch = resume->integer("meta/epoch");
+    start_iter = resume->integer("meta/iter_in_epoch");
+    global_step = resume->integer("meta/global_step");
+    if (start_epoch >= cfg.train.epochs && start_iter == 0) {  // the schedule is done: nothing to train or write
+      TrainResult done;
+      done.already_complete = true;
+      done.epochs_completed = cfg.train.epochs;
+      done.epochs_total = cfg.train.epochs;
+      done.global_step = global_step;
+      done.last_checkpoint = resume_path;
+      if (fs::exists(ckpts.best_path())) done.best_checkpoint = ckpts.best_path();
+      spdlog::info("{}", describe_result(done));  // before log.txt is opened: the folder stays as it was
+      return done;
+    }
+  }
+  // data.dataroot / data.version: DataError naming the folder when missing. The parsed index may be cached
+  // next to the tables (data.cache_index), never in the work dir.
+  auto tables = load_tables(cfg.data);
   TemporalOptions temporal;
   temporal.num_frames = static_cast<int>(cfg.model.num_frames);
   temporal.num_future = static_cast<int>(cfg.model.num_future_frames());
   auto dataset = std::make_shared<const OccDataset>(tables, cfg.data, temporal, cfg.data.train_split, /*train=*/true);
   SW_CHECK(dataset->size() > 0, "training split '", cfg.data.train_split, "' of ", cfg.data.dataroot, "/",
            cfg.data.version, " has no samples (scenes need at least 13 key frames)");
+  if (!resume && !cfg.model.backbone.pretrained.empty())  // only a fresh run loads it
+    SW_CHECK_DATA(fs::exists(cfg.model.backbone.pretrained), "model.backbone.pretrained: file '",
+                  cfg.model.backbone.pretrained, "' does not exist");
+  const bool track_best = cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty();
+  const bool best_higher = track_best ? best_metric_higher_is_better(cfg) : true;
+
+  // ---- the run folder -------------------------------------------------------------------------------
+  RunLogFile log_file;  // before the loader: its threads are joined before the sink goes
+  if (main_rank) {
+    fs::create_directories(work);
+    log_file.open((work / "log.txt").string());
+  }
+  spdlog::info("train: work_dir {}, device {}, {} process(es) ({}), config {}", cfg.work_dir, device.str(),
+               env.world_size, collective->backend(), config_hash(cfg));
+  if (opts.resume == "auto" && resume_path.empty()) spdlog::info("train: --resume auto found no checkpoint; starting fresh");
   spdlog::info("train: {} samples in split '{}'", dataset->size(), cfg.data.train_split);
   if (main_rank) {
     const auto rc = check_resize_range(static_cast<int>(cfg.data.source_size[0]), static_cast<int>(cfg.data.source_size[1]),
                                        static_cast<int>(cfg.data.input_size[0]), static_cast<int>(cfg.data.input_size[1]),
                                        cfg.data.augment.resize_lim[0], cfg.data.augment.resize_lim[1]);
-    if (!rc.warning.empty()) spdlog::warn("train: {}", rc.warning);
+    if (!rc.warning.empty() && cfg.data.augment.resize_lim_mismatch_ok)
+      spdlog::debug("train: {} (kept on purpose: data.augment.resize_lim_mismatch_ok)", rc.warning);
+    else if (!rc.warning.empty())
+      spdlog::warn("train: {} (if this is on purpose, set data.augment.resize_lim_mismatch_ok: true)", rc.warning);
   }
   // Epoch order: a permutation seeded by (seed, epoch); rank r takes elements r, r + W, ... (padded by
   // wrapping), in consecutive batches, so W ranks with batch b see at step s exactly the samples one process
@@ -197,35 +331,23 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
                             cfg.train.warmup_ratio};
 
   // ---- resume ---------------------------------------------------------------------------------------
-  CheckpointManager ckpts(ckpt_dir, cfg.train.keep_last);
-  int64_t start_epoch = 0, start_iter = 0, global_step = 0;
   std::vector<int64_t> resumed_stamps;  // the stamps in use when a mid-epoch checkpoint was written
-  std::string resume_path = opts.resume == "auto" ? ckpts.latest() : opts.resume;
-  if (opts.resume == "auto" && resume_path.empty()) spdlog::info("train: --resume auto found no checkpoint; starting fresh");
-  if (!resume_path.empty()) {
-    CheckpointReader r(resume_path);
-    const std::string saved = r.text("meta/config_yaml");
-    auto diffs = config_differences(saved, to_yaml(cfg));
-    if (!diffs.empty() && !opts.allow_config_change) {
-      std::string list;
-      for (const auto& d : diffs) list += "\n  " + d;
-      SW_THROW(ConfigError, "resuming ", resume_path, " with a different config (pass --allow-config-change to accept):", list);
-    }
+  if (resume) {
+    CheckpointReader& r = *resume;
     r.load_module("model/", *model);
     r.load_optimizer("optim", optimizer);
     // the checkpoint holds the global M (see save); with allreduce statistics rank 0 continues from it and
     // the other ranks from ones, so that the next all-reduce (sum of M - 1, plus 1) gives it back exactly
     if (env.enabled() && cfg.train.tass_distributed == "allreduce" && env.rank != 0) sched.reset();
     else sched.counts().copy_(r.tensor("meta/tass_counts"));
-    start_epoch = r.integer("meta/epoch");
-    start_iter = r.integer("meta/iter_in_epoch");
-    global_step = r.integer("meta/global_step");
     compat::set_cpu_rng_state(r.tensor("meta/rng_cpu"));
     if (start_iter > 0) {
       auto st = r.tensor("meta/stamps").to(torch::kLong).contiguous();
       resumed_stamps.assign(st.data_ptr<int64_t>(), st.data_ptr<int64_t>() + st.numel());
     }
-    spdlog::info("train: resumed {} at epoch {} iteration {} (step {})", resume_path, start_epoch, start_iter, global_step);
+    spdlog::info("train: resumed {}: epoch {}/{} after {} iteration(s) of it, step {}", resume_path, start_epoch + 1,
+                 cfg.train.epochs, start_iter, global_step);
+    resume.reset();  // the archive's memory
   } else if (!cfg.model.backbone.pretrained.empty()) {  // a fresh run: the backbone starts from the given weights
     const auto rep = load_pretrained_backbone(*model->img_backbone, cfg.model.backbone.pretrained);
     if (main_rank)
@@ -240,9 +362,13 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   }
   broadcast_module(*collective, *model);
   spdlog::info("train: parameter hash {} (identical on every rank)", parameter_hash(*model));
+  // the resolved config of the run, once the checkpoint and the backbone weights have loaded into the model
+  if (main_rank) write_file_atomically(work / "config.yaml", to_yaml(cfg));
 
   TrainResult result;
   result.global_step = global_step;
+  result.epochs_total = cfg.train.epochs;
+  result.epochs_completed = start_epoch;
   std::unique_ptr<TensorBoardWriter> tb;
   std::unique_ptr<JsonlLog> jsonl;
   if (main_rank) {
@@ -284,19 +410,28 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
     resumed_stamps.clear();
     spdlog::info("train: epoch {}/{} ({}), forecast steps {}, lr {:.3g}", epoch + 1, cfg.train.epochs,
                  phase.pretrain ? "pretrain" : "finetune", phase.forecast_steps, scheduled_lr(lr_opts, epoch, global_step));
+    // the phase of the steps after `step` (sparseworld plot marks where finetuning adds the forecast terms)
+    if (main_rank)
+      jsonl->write("epoch", global_step, epoch + 1,
+                   {{"forecast_steps", static_cast<double>(phase.forecast_steps)},
+                    {"traj_steps", static_cast<double>(phase.traj_steps)}},
+                   {{"phase", phase.pretrain ? "pretrain" : "finetune"}});
 
     int64_t iters = static_cast<int64_t>(loader.num_batches()) / cfg.train.grad_accum;
     if (cfg.train.max_iters_per_epoch > 0) iters = std::min(iters, cfg.train.max_iters_per_epoch);
     SW_CHECK(iters > 0, "an epoch has no full step: ", loader.epoch_indices(epoch).size(), " samples per rank, batch ",
              bs, " x accumulation ", cfg.train.grad_accum);
-    SW_CHECK(start_iter < iters, "the checkpoint resumes at iteration ", start_iter, " of epoch ", epoch,
+    SW_CHECK(start_iter < iters, "the checkpoint resumes after iteration ", start_iter, " of epoch ", epoch + 1,
              ", which has only ", iters, " iterations");
     // micro-batches [start_iter * accum, iters * accum) of this epoch, prefetched in order by the loader
     loader.start_epoch(epoch, static_cast<size_t>(start_iter * cfg.train.grad_accum),
                        static_cast<size_t>(iters * cfg.train.grad_accum));
 
     model->train();
-    Progress progress("epoch " + std::to_string(epoch + 1), iters, cfg.train.log_interval, opts.progress && main_rank);
+    Progress progress("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.train.epochs), iters,
+                      cfg.train.log_interval, opts.progress && main_rank);
+    progress.set_start(start_iter);
+    progress.set_after(iters * (cfg.train.epochs - epoch - 1));  // later epochs: the whole-run ETA
     std::map<std::string, double> window;
     int64_t window_n = 0;
     for (int64_t it = start_iter; it < iters; ++it) {
@@ -313,7 +448,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       bool finite = true;
       for (int64_t a = 0; a < cfg.train.grad_accum; ++a) {
         std::optional<SampleBatch> next = loader.next();
-        SW_CHECK(next.has_value(), "the loader ended epoch ", epoch, " early at iteration ", it,
+        SW_CHECK(next.has_value(), "the loader ended epoch ", epoch + 1, " early at iteration ", it + 1,
                  " (every sample of the remaining batches was skipped as corrupt?)");
         SampleBatch batch = std::move(*next);
         BatchGt gt = build_batch_gt(batch, device);
@@ -345,7 +480,8 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         tass.apply(sched);  // the statistics count every forward pass, as before a skip
         ++result.skipped_steps;
         ++bad_in_row;
-        spdlog::warn("train: non-finite loss at epoch {} iteration {}: step skipped ({} in a row)", epoch, it, bad_in_row);
+        spdlog::warn("train: non-finite loss in epoch {} iteration {}: step skipped ({} in a row)", epoch + 1, it + 1,
+                     bad_in_row);
         SW_CHECK(bad_in_row < cfg.train.max_bad_steps, "stopping: ", bad_in_row,
                  " consecutive non-finite losses (train.max_bad_steps); last checkpoint: ", result.last_checkpoint);
         continue;
@@ -374,7 +510,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         if (main_rank) {
           for (auto& [k, v] : avg) tb->add_scalar(k, v, global_step);
           tb->flush();
-          jsonl->write("train", global_step, epoch, avg);
+          jsonl->write("train", global_step, epoch + 1, avg);
         }
         window.clear();
         window_n = 0;
@@ -388,22 +524,30 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       if (stop) {
         progress.finish();
         result.interrupted = stop_requested();
-        // resume continues with the next iteration of this epoch
-        save(it + 1 < iters ? epoch : epoch + 1, it + 1 < iters ? it + 1 : 0, ckpts.epoch_path(epoch));
-        ckpts.on_saved(epoch);
-        result.epochs_done = epoch - start_epoch;
-        if (result.interrupted) spdlog::warn("train: stopped by signal {}; resume with --resume auto", stop_signal());
+        // resume continues with the next iteration of this epoch; the file is named after the epoch it is in
+        const bool epoch_finished = it + 1 == iters;
+        save(epoch_finished ? epoch + 1 : epoch, epoch_finished ? 0 : it + 1, ckpts.epoch_path(epoch + 1));
+        if (main_rank) ckpts.on_saved(epoch + 1);
+        result.epochs_completed = epoch_finished ? epoch + 1 : epoch;
+        result.epochs_done = result.epochs_completed - start_epoch;
+        if (track_best && main_rank && fs::exists(ckpts.best_path())) result.best_checkpoint = ckpts.best_path();
+        if (result.interrupted) spdlog::warn("train: stopped by signal {}", stop_signal());
+        spdlog::info("{}", describe_result(result));
         return result;
       }
     }
     progress.finish();
     start_iter = 0;
     result.epochs_done = epoch + 1 - start_epoch;
-    if ((epoch + 1) % cfg.train.checkpoint_interval == 0 || epoch + 1 == cfg.train.epochs) {
-      save(epoch + 1, 0, ckpts.epoch_path(epoch));
-      if (main_rank) ckpts.on_saved(epoch);
+    result.epochs_completed = epoch + 1;
+    const bool eval_now =
+        cfg.train.eval_interval > 0 && ((epoch + 1) % cfg.train.eval_interval == 0 || epoch + 1 == cfg.train.epochs);
+    // an evaluated epoch keeps its checkpoint when best.pt may become it
+    if ((epoch + 1) % cfg.train.checkpoint_interval == 0 || epoch + 1 == cfg.train.epochs || (eval_now && track_best)) {
+      save(epoch + 1, 0, ckpts.epoch_path(epoch + 1));
+      if (main_rank) ckpts.on_saved(epoch + 1);
     }
-    if (cfg.train.eval_interval > 0 && ((epoch + 1) % cfg.train.eval_interval == 0 || epoch + 1 == cfg.train.epochs)) {
+    if (eval_now) {
       const torch::Tensor m = sched.assignment_counts();  // collective with allreduce statistics
       if (main_rank) {  // held-out split with the test settings (evaluator.h); the others wait at the barrier
         model->num_stamps_all.copy_(m.to(model->num_stamps_all.device()));
@@ -413,18 +557,38 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
         eo.progress = opts.progress;
         eo.max_samples = cfg.train.eval_max_samples;
         EvalSummary es = evaluate_model(model, cfg, eo);
+        // the units of metrics.json (scores and shares in percent, L2 in metres), named in the line's "units"
         std::map<std::string, double> vals;
-        for (const auto& [k, v] : es.scalars)
-          if (std::isfinite(v)) vals["eval/" + k] = v;
+        std::map<std::string, std::string> units;
+        for (const auto& [k, v] : es.scalars) {
+          if (!std::isfinite(v)) continue;
+          vals["eval/" + k] = eval_metric_in_report_units(k, v);
+          units["eval/" + k] = eval_metric_unit(k);
+        }
         for (auto& [k, v] : vals) tb->add_scalar(k, v, global_step);
         tb->flush();
-        jsonl->write("eval", global_step, epoch, vals);
+        jsonl->write("eval", global_step, epoch + 1, vals, {}, units);
+        if (track_best) {
+          const std::string& bm = cfg.train.best_metric;
+          const auto it = es.scalars.find(bm);
+          if (it == es.scalars.end() || !std::isfinite(it->second)) {
+            spdlog::warn("train: the evaluation of epoch {} gave no finite {}; best.pt unchanged", epoch + 1, bm);
+          } else {
+            const double value = eval_metric_in_report_units(bm, it->second);  // best.json: metrics.json's unit
+            if (ckpts.update_best(epoch + 1, bm, value, best_higher))
+              spdlog::info("train: best {} so far: {:.4g} {} (epoch {}): {} is {}", bm, value,
+                           eval_metric_unit(bm) == "percent" ? "%" : eval_metric_unit(bm), epoch + 1,
+                           ckpts.best_path(), ckpts.epoch_path(epoch + 1));
+          }
+        }
         model->train();
       }
       collective->barrier();
     }
   }
   collective->barrier();
+  if (track_best && main_rank && fs::exists(ckpts.best_path())) result.best_checkpoint = ckpts.best_path();
+  spdlog::info("{}", describe_result(result));
   return result;
 }
 

@@ -63,6 +63,31 @@ Canvas image_to_canvas(const ImageU8& bgr) {
 
 }  // namespace
 
+PlanFile read_planned_trajectories(const std::string& path) {
+  PlanFile f = read_plan_file(path);
+  if (f.frame == PlanFrame::kUnknown) {
+    spdlog::debug("visualize: '{}' does not name its frame (no header); reading it as ego frame, what eval and infer "
+                  "wrote before the header", path);
+    f.frame = PlanFrame::kEgo;
+  } else {
+    spdlog::debug("visualize: '{}' holds {}-frame waypoints", path, plan_frame_name(f.frame));
+  }
+  return f;
+}
+
+std::vector<Eigen::Vector2d> planned_waypoints_ego(const torch::Tensor& wp, PlanFrame frame,
+                                                   const Eigen::Matrix4d& lidar2ego) {
+  SW_CHECK(frame == PlanFrame::kEgo || frame == PlanFrame::kLidar, "planned_waypoints_ego: the frame is unknown");
+  SW_CHECK(wp.dim() == 2 && wp.size(1) == 2, "planned_waypoints_ego: expected (S, 2) waypoints, got ", wp.sizes());
+  const torch::Tensor ego = (frame == PlanFrame::kLidar ? plan_lidar_to_ego(wp, lidar2ego) : wp)
+                                .to(torch::kCPU, torch::kFloat64)
+                                .contiguous();
+  const auto a = ego.accessor<double, 2>();
+  std::vector<Eigen::Vector2d> out;
+  for (int64_t s = 0; s < ego.size(0); ++s) out.emplace_back(a[s][0], a[s][1]);
+  return out;
+}
+
 std::string resolve_version(const std::string& dataroot, const std::string& version) {
   if (!version.empty()) return version;
   SW_CHECK_DATA(fs::is_directory(dataroot), "dataroot '", dataroot, "' is not a folder");
@@ -100,10 +125,10 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
           pred_index[k][e.path().stem().string()] = e.path().string();
   SW_CHECK_DATA(!pred_index[0].empty(), "no <token>.npz in '", (pred_root / "0").string(), "'");
 
-  std::map<std::string, torch::Tensor> plans;
+  PlanFile plans;  // drawn in each sample's ego frame, whatever frame the file names
   const fs::path traj_path = fs::path(opt.pred_dir) / "trajectories.json";
   if (fs::exists(traj_path))
-    plans = read_plan_predictions(traj_path.string());
+    plans = read_planned_trajectories(traj_path.string());
   else
     spdlog::warn("visualize: no {} — planned trajectories are not drawn", traj_path.string());
 
@@ -159,12 +184,9 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
     std::vector<Eigen::Vector2d> gt_wp;
     for (size_t k = 0; k < ts.waypoints.size() && ts.traj_mask[k] > 0; ++k) gt_wp.push_back(ts.waypoints[k]);
     if (!gt_wp.empty()) in.gt_traj = ego_path(gt_wp, ts.lidar2ego, /*lidar=*/true);
-    if (auto it = plans.find(ts.token); it != plans.end()) {
-      std::vector<Eigen::Vector2d> wp;
-      const auto a = it->second.contiguous();
-      for (int64_t s = 0; s < a.size(0); ++s) wp.emplace_back(a[s][0].item<float>(), a[s][1].item<float>());
-      in.pred_traj = ego_path(wp, ts.lidar2ego, /*lidar=*/false);
-    }
+    if (auto it = plans.waypoints.find(ts.token); it != plans.waypoints.end())
+      in.pred_traj =
+          ego_path(planned_waypoints_ego(it->second, plans.frame, ts.lidar2ego), ts.lidar2ego, /*lidar=*/false);
     const std::string bev_path = (dir / (ts.token + "_bev.png")).string();
     write_png(bev_path, render_bev_figure(in, opt.scale));
     res.bev_pngs.push_back(bev_path);

@@ -4,10 +4,12 @@
 //   <pred>/predictions/<k>/<sample_token>.npz   Occ3D npz, member `semantics` uint8 (200, 200, 16), axes x-y-z of
 //                                               the ego frame of key frame c+k; k = 0 current, 1..6 the forecast
 //                                               horizons 0.5 s apart
-//   <pred>/trajectories.json (optional)         {"<sample_token>": [[x, y] x 6]}: cumulative planned waypoints at
-//                                               +0.5 .. +3.0 s, current EGO frame (x forward, y left), m (written
-//                                               by `eval --save-predictions` and `infer`; `eval-plan --pred` takes
-//                                               LiDAR-frame waypoints instead)
+//   <pred>/trajectories.json (optional)         the trajectory file of eval/plan_eval.h: cumulative planned
+//                                               waypoints at +0.5 .. +3.0 s, m, with a header naming their frame
+//                                               ("ego": current ego frame, x forward, y left, as `eval
+//                                               --save-predictions` and `infer` write; "lidar": current LiDAR
+//                                               frame, mapped into the ego frame with the sample's lidar2ego);
+//                                               a file without the header is read as ego frame
 // Ground truth: Occ3D labels.npz of the current and future key frames (tokens from the tables' next links, as
 // data/temporal.h build_temporal_sample), GT trajectory = the LiDAR-origin waypoints of the same function.
 //
@@ -16,9 +18,14 @@
 //   <out>/<scene>/<token>_cameras.png   the six current images with the predicted occupancy projected
 // and per scene <out>/<scene>/drive.gif (one frame per sample: its BEV figure, 0.5 s a frame, looped).
 #pragma once
+#include <torch/torch.h>
+
+#include <Eigen/Dense>
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "eval/plan_eval.h"
 
 namespace sw::viz {
 
@@ -46,6 +53,17 @@ struct VisualizeResult {
 
 /// The table folder of a dataroot: `version` when given, else the only `v1.0-*` folder (ConfigError otherwise).
 std::string resolve_version(const std::string& dataroot, const std::string& version);
+
+/// A prediction folder's trajectories.json (read_plan_file) for drawing: a file without the header is taken as
+/// ego frame, what `eval --save-predictions` and `infer` wrote before the header (said in a debug log line).
+/// The frame of the result is kEgo or kLidar.
+PlanFile read_planned_trajectories(const std::string& path);
+
+/// One sample's planned waypoints `wp` ((S, 2) cumulative positions in `frame`, m) in its current ego frame
+/// (x forward, y left): LiDAR-frame ones mapped with the sample's LIDAR_TOP calibration `lidar2ego` (4 x 4,
+/// LiDAR -> ego; plan_lidar_to_ego), ego-frame ones as they are. Throws sw::Error for kUnknown.
+std::vector<Eigen::Vector2d> planned_waypoints_ego(const torch::Tensor& wp, PlanFrame frame,
+                                                   const Eigen::Matrix4d& lidar2ego);
 
 /// Throws DataError when the prediction folder does not follow the contract (naming the path) or a token is not
 /// in the tables.

@@ -1,5 +1,8 @@
 #include "core/config.h"
 
+#include <algorithm>
+#include <limits>
+
 #include "test_util.h"
 
 namespace sw {
@@ -76,13 +79,74 @@ TEST(Config, WrongTypeNamesKeyAndValue) {
 
 TEST(Config, OutOfRangeAndBadChoice) {
   std::string msg = error_of([] { load_config("", {"model.dropout=1.5"}); });
-  EXPECT_NE(msg.find("out of range [0.0, 1.0]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("value 1.5 is out of range: must be in [0, 1]"), std::string::npos) << msg;
   msg = error_of([] { load_config("", {"model.level_weight_pairing=papr"}); });
   EXPECT_NE(msg.find("did you mean 'paper'"), std::string::npos) << msg;
   msg = error_of([] { load_config("", {"model.backbone.depth=42"}); });
   EXPECT_NE(msg.find("model.backbone.depth"), std::string::npos) << msg;
   msg = error_of([] { load_config("", {"model.num_layers=5"}); });  // cross-field: num_refines has 6
   EXPECT_NE(msg.find("num_refines"), std::string::npos) << msg;
+}
+
+TEST(Config, RangeErrorsReadAsAPersonWritesThem) {
+  // positive() is bounded below by the smallest double: it reads "> 0", not "[2.2250738585072014e-308, inf]"
+  std::string msg = error_of([] { load_config("", {"train.lr=0"}); });
+  EXPECT_NE(msg.find("config key 'train.lr': value 0 is out of range: must be > 0"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("e-308"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"seed=-3"}); });
+  EXPECT_NE(msg.find("value -3 is out of range: must be >= 0"), std::string::npos) << msg;
+  msg = error_of([] { load_config("", {"model.num_refines=[1,2,3,4,0,6]"}); });
+  EXPECT_NE(msg.find("model.num_refines[4]"), std::string::npos) << msg;
+  EXPECT_EQ(cfg::bounds_text(cfg::positive()), "> 0");
+  EXPECT_EQ(cfg::bounds_text(cfg::at_least(0)), ">= 0");
+  EXPECT_EQ(cfg::bounds_text(cfg::between(0, 1)), "[0, 1]");
+  EXPECT_EQ(cfg::bounds_text(cfg::between(0.01, 1e6)), "[0.01, 1000000]");
+  EXPECT_EQ(cfg::bounds_text({-std::numeric_limits<double>::infinity(), 4}), "<= 4");
+  EXPECT_EQ(cfg::bounds_text({std::numeric_limits<double>::min(), 1}), "(0, 1]");
+  // the reference lists the same notation
+  const std::string md = config_reference_markdown();
+  EXPECT_NE(md.find("| `train.lr` | float | `0.0002` | > 0 |"), std::string::npos);
+  EXPECT_EQ(md.find("e-308"), std::string::npos);
+}
+
+TEST(Config, EveryErrorOfAFileIsReportedAtOnceInLineOrder) {
+  TempDir d;
+  write_file(d / "many.yaml",
+             "train:\n"
+             "  lr: -1\n"            // line 2: range
+             "  epochz: 3\n"         // line 3: unknown key
+             "model:\n"
+             "  num_layers: six\n"   // line 5: type
+             "  dropout: 2\n"        // line 6: range
+             "  level_weight_pairing: papr\n");  // line 7: choice
+  const std::string msg = error_of([&] { load_config(d / "many.yaml"); });
+  EXPECT_EQ(msg.rfind("5 errors in the configuration:", 0), 0u) << msg;
+  std::vector<size_t> at;
+  for (const char* line : {"many.yaml:2: config key 'train.lr': value -1", "many.yaml:3: config key 'train.epochz': "
+                           "unknown key (value '3'); did you mean 'train.epochs'?",
+                           "many.yaml:5: config key 'model.num_layers': expected int, got 'six'",
+                           "many.yaml:6: config key 'model.dropout': value 2", "many.yaml:7: config key "
+                           "'model.level_weight_pairing': 'papr' is not one of"}) {
+    at.push_back(msg.find(line));
+    EXPECT_NE(at.back(), std::string::npos) << line << "\n" << msg;
+  }
+  EXPECT_TRUE(std::is_sorted(at.begin(), at.end())) << "not in line order:\n" << msg;
+  EXPECT_EQ(std::count(msg.begin(), msg.end(), '\n'), 5) << msg;  // the count line + one line per error
+
+  // a failed key does not also report the cross-field checks of its section against the defaults it kept
+  write_file(d / "one.yaml", "model:\n  num_refines: [1, x, 3]\n  num_layers: 3\n");
+  const std::string one = error_of([&] { load_config(d / "one.yaml"); });
+  EXPECT_EQ(std::count(one.begin(), one.end(), '\n'), 0) << one;
+  EXPECT_NE(one.find("one.yaml:2: config key 'model.num_refines': element 1"), std::string::npos) << one;
+
+  // cross-field (validate) errors name the file and line of their key too; --set errors come after the file's
+  write_file(d / "cross.yaml", "model:\n  num_layers: 5\n");
+  const std::string cross = error_of([&] { load_config(d / "cross.yaml", {"train.lrr=1"}); });
+  const size_t file_err = cross.find("cross.yaml:"), set_err = cross.find("--set train.lrr=1");
+  EXPECT_NE(cross.find("2 errors in the configuration:"), std::string::npos) << cross;
+  EXPECT_NE(file_err, std::string::npos) << cross;
+  EXPECT_NE(cross.find("num_refines"), std::string::npos) << cross;
+  EXPECT_LT(file_err, set_err) << cross;
 }
 
 TEST(Config, MissingAndCyclicBases) {
@@ -139,6 +203,14 @@ TEST(Config, ShippedConfigsAllLoad) {
       continue;  // overlays are checked on top of a full config below
     EXPECT_NO_THROW(load_config(e.path().string())) << e.path();
   }
+}
+
+TEST(Config, TinyConfigSaysItsResizeRangeMissesTheTestScaleOnPurpose) {
+  // configs/tiny.yaml keeps the reference's absolute resize_lim although it misses its test scale (the comments say
+  // why): the key turns train's warning about it into a debug line; other configs still get the warning
+  const Config tiny = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml");
+  EXPECT_TRUE(tiny.data.augment.resize_lim_mismatch_ok);
+  EXPECT_FALSE(load_config("").data.augment.resize_lim_mismatch_ok);
 }
 
 TEST(Config, OverlaysStackOnTopOfAFullConfig) {

@@ -25,6 +25,12 @@ namespace {
 #endif
 #endif
 
+/// Whether the caching allocator is LibTorch's CPU allocator (test main installs it unless SW_CPU_ALLOCATOR=default).
+bool caching_allocator_installed() {
+  const char* v = std::getenv("SW_CPU_ALLOCATOR");
+  return !(v && std::string(v) == "default") && install_cpu_caching_allocator();
+}
+
 /// Minor page faults of a free + malloc + touch of `bytes` after a first malloc + touch + free, on this thread.
 long refault_pages(size_t bytes) {
   auto faults = [] {
@@ -73,6 +79,7 @@ TEST(CpuAllocator, MallocTuningKeepsFreedMemoryForReuse) {
 }
 
 TEST(CpuAllocator, ReusesLargeBlocksAndForwardsSmallOnes) {
+  if (!caching_allocator_installed()) GTEST_SKIP() << "SW_CPU_ALLOCATOR=default";
   ASSERT_TRUE(install_cpu_caching_allocator());  // test main installed it already: idempotent
   set_cpu_caching_enabled(true);
   const CpuAllocatorStats s0 = cpu_allocator_stats();
@@ -115,21 +122,94 @@ TEST(CpuAllocator, ConcurrentUseKeepsValuesAndAccounting) {
   EXPECT_EQ(cpu_allocator_stats().in_use_bytes % (size_t(2) << 20), 0u);
 }
 
-TEST(CpuAllocator, RawInterfaceAndOneDnnConvolutionWork) {
+// The raw interface (c10/core/Allocator.h) needs data == context and raw_deleter() on every DataPtr of
+// allocate(): oneDNN frees what it got from raw_allocate through raw_deallocate. Forwarded small blocks, blocks made
+// while caching is off and large cached blocks all qualify, and a block freed after caching was switched back on
+// goes back to the allocator that made it.
+TEST(CpuAllocator, EveryDataPtrSupportsTheRawInterface) {
+  if (!caching_allocator_installed()) GTEST_SKIP() << "SW_CPU_ALLOCATOR=default";
   set_cpu_caching_enabled(true);
   c10::Allocator* a = c10::GetCPUAllocator();
+  ASSERT_NE(a->raw_deleter(), nullptr);
+  const size_t in_use = cpu_allocator_stats().in_use_bytes;
+  for (bool caching : {true, false}) {
+    set_cpu_caching_enabled(caching);
+    for (size_t n : {size_t(0), size_t(100), size_t(3) << 20}) {
+      c10::DataPtr d = a->allocate(n);
+      EXPECT_EQ(d.get(), d.get_context()) << n << " bytes, caching " << caching;
+      EXPECT_EQ(d.get_deleter(), a->raw_deleter()) << n << " bytes, caching " << caching;
+    }
+  }
+  set_cpu_caching_enabled(false);
+  void* made_off = a->raw_allocate(size_t(3) << 20);  // c10's block
+  set_cpu_caching_enabled(true);
+  std::memset(made_off, 1, size_t(3) << 20);
+  a->raw_deallocate(made_off);
   for (size_t n : {size_t(100), size_t(3) << 20}) {  // forwarded small block and cached large block
     void* p = a->raw_allocate(n);
     ASSERT_NE(p, nullptr);
     std::memset(p, 7, n);
     a->raw_deallocate(p);
   }
-  // oneDNN (mkldnn_convolution) allocates its scratch through raw_allocate
-  torch::Tensor x = torch::ones({1, 16, 64, 64});
-  torch::Tensor w = torch::ones({32, 16, 3, 3});
-  torch::Tensor y = torch::conv2d(x, w, {}, 1, 1);
-  EXPECT_FLOAT_EQ(y[0][0][10][10].item<float>(), 16.f * 9.f);
-  EXPECT_FLOAT_EQ(y[0][5][0][0].item<float>(), 16.f * 4.f);
+  EXPECT_EQ(cpu_allocator_stats().in_use_bytes, in_use);
+}
+
+/// Runs `f` with oneDNN switched on or off for ATen's convolution dispatch, restoring the setting after.
+template <class F>
+torch::Tensor with_mkldnn(bool on, F f) {
+  const bool before = at::globalContext().userEnabledMkldnn();
+  at::globalContext().setUserEnabledMkldnn(on);
+  torch::Tensor out;
+  try {
+    out = f();
+  } catch (...) {
+    at::globalContext().setUserEnabledMkldnn(before);
+    throw;
+  }
+  at::globalContext().setUserEnabledMkldnn(before);
+  return out;
+}
+
+// oneDNN allocates mkldnn tensors and its scratch through raw_allocate / raw_deallocate: with the caching allocator
+// it used to abort in raw_deallocate. Each oneDNN route (a conv2d large enough for ATen to dispatch it to oneDNN,
+// mkldnn_convolution itself, and a conv2d on a tensor converted with to_mkldnn(), of blocks above and below 1 MB)
+// gives what c10's own allocator gives, and what the plain (non-oneDNN) convolution gives.
+TEST(CpuAllocator, OneDnnConvolutionsMatchTheDefaultAllocator) {
+  if (!caching_allocator_installed()) GTEST_SKIP() << "SW_CPU_ALLOCATOR=default";
+  if (!at::hasMKLDNN()) GTEST_SKIP() << "LibTorch built without oneDNN";
+  torch::manual_seed(3);
+  const torch::Tensor x = torch::randn({2, 16, 64, 64});    // 512 KB
+  const torch::Tensor big = torch::randn({1, 32, 128, 128});  // 2 MB: a cached block through the raw interface
+  const torch::Tensor w = torch::randn({32, 16, 3, 3}), w2 = torch::randn({8, 32, 3, 3});
+  const torch::Tensor b = torch::randn({32}), b2 = torch::randn({8});
+  auto run_all = [&] {
+    std::vector<torch::Tensor> r;
+    for (int rep = 0; rep < 2; ++rep) {  // the second time from cached blocks
+      r.clear();
+      r.push_back(with_mkldnn(true, [&] { return torch::conv2d(x, w, b, 1, 1); }));
+      r.push_back(torch::mkldnn_convolution(x, w, b, {1, 1}, {1, 1}, {1, 1}, 1));
+      r.push_back(with_mkldnn(true, [&] { return torch::conv2d(x.to_mkldnn(), w, b, 1, 1).to_dense(); }));
+      r.push_back(with_mkldnn(true, [&] { return torch::conv2d(big.to_mkldnn(), w2, b2, 1, 1).to_dense(); }));
+    }
+    return r;
+  };
+  set_cpu_caching_enabled(false);
+  const std::vector<torch::Tensor> reference = run_all();
+  const torch::Tensor plain = with_mkldnn(false, [&] { return torch::conv2d(x, w, b, 1, 1); });
+  const torch::Tensor plain_big = with_mkldnn(false, [&] { return torch::conv2d(big, w2, b2, 1, 1); });
+  set_cpu_caching_enabled(true);
+  const CpuAllocatorStats s0 = cpu_allocator_stats();
+  const std::vector<torch::Tensor> cached = run_all();
+  const CpuAllocatorStats s1 = cpu_allocator_stats();
+  EXPECT_GT(s1.cached_allocs + s1.fresh_allocs, s0.cached_allocs + s0.fresh_allocs);  // large blocks were ours
+  ASSERT_EQ(cached.size(), reference.size());
+  for (size_t i = 0; i < cached.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(cached[i], reference[i], 1e-5, 1e-5))
+        << "route " << i << ": max diff " << (cached[i] - reference[i]).abs().max().item<float>();
+    const torch::Tensor& p = i == 3 ? plain_big : plain;
+    EXPECT_TRUE(torch::allclose(cached[i], p, 1e-4, 1e-3))
+        << "route " << i << " vs plain: max diff " << (cached[i] - p).abs().max().item<float>();
+  }
 }
 
 TEST(CpuAllocator, DisablingForwardsEverythingAndEmptiesTheCache) {

@@ -1,9 +1,13 @@
-// `sparseworld data check|inspect` on the real scene-0916 tables and on the hand-made tables with GT.
+// `sparseworld data check|inspect|index` on the real scene-0916 tables and on the hand-made tables with GT; which
+// table folder and GT the commands read when not told.
 #include <filesystem>
 
+#include "core/error.h"
+#include "data/dataset.h"
 #include "data/json.h"
 #include "data/npz.h"
 #include "data/nuscenes_tables.h"
+#include "data/table_version.h"
 #include "data_fixtures.h"
 #include "test_util.h"
 
@@ -140,4 +144,81 @@ TEST(CliData, InspectWithGt) {
   EXPECT_EQ(cd.root().find("occ_gt_missing")->number, 0);
   EXPECT_EQ(cd.root().find("occ_gt_validated")->number, 3);
   EXPECT_EQ(cd.root().find("camera_images_missing")->number, 120);  // the fixture writes no JPEGs
+}
+
+TEST(CliData, TableFolderIsTheOnlyOneOrTheNamedOne) {
+  TempDir d;
+  EXPECT_NE(test::error_of<DataError>([&] { resolve_table_version(d / "absent", ""); }).find("is not a folder"),
+            std::string::npos);
+  const std::string none = test::error_of<DataError>([&] { resolve_table_version(d.path.string(), ""); });
+  EXPECT_NE(none.find("has no nuScenes table folder"), std::string::npos) << none;
+  std::filesystem::create_directories(d / "v1.0-mini");
+  std::filesystem::create_directories(d / "samples");
+  EXPECT_EQ(resolve_table_version(d.path.string(), ""), "v1.0-mini");
+  EXPECT_EQ(resolve_table_version(d.path.string(), "v1.0-mini"), "v1.0-mini");
+  const std::string named = test::error_of<DataError>([&] { resolve_table_version(d.path.string(), "v1.0-trainval"); });
+  EXPECT_NE(named.find("nuScenes table folder not found"), std::string::npos) << named;
+  EXPECT_NE(named.find("has v1.0-mini"), std::string::npos) << named;
+  std::filesystem::create_directories(d / "v1.0-test");
+  EXPECT_EQ(table_versions(d.path.string()), (std::vector<std::string>{"v1.0-mini", "v1.0-test"}));
+  const std::string several = test::error_of<ConfigError>([&] { resolve_table_version(d.path.string(), ""); });
+  EXPECT_NE(several.find("v1.0-mini, v1.0-test): pass --version"), std::string::npos) << several;
+  EXPECT_EQ(resolve_table_version(d.path.string(), "v1.0-test"), "v1.0-test");
+}
+
+TEST(CliData, CommandsFindTheTableFolderAndTheGtOfTheLayout) {
+  if (!have_cli()) GTEST_SKIP() << "sparseworld binary not built";
+  TempDir d;
+  sw::test::write_tiny_tables(d / "v1.0-synth", 20);
+  const std::string root = d.path.string();
+  // no gts/ folder: the GT is not checked (and not required)
+  auto plain = sw::test::run(sw::test::sw_bin() + " data check --dataroot " + root);
+  auto pd = parse_output(plain.output);
+  EXPECT_EQ(pd.root().find("version")->str, "v1.0-synth");  // detected, not v1.0-trainval
+  EXPECT_EQ(pd.root().find("occ_gt_present"), nullptr) << plain.output;
+  // <dataroot>/gts is checked by default, one frame missing
+  for (int f = 0; f < 19; ++f) {
+    std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+    write_occ3d_labels(d / ("gts/scene-0001/s" + std::to_string(f) + "/labels.npz"), sem);
+  }
+  auto c = sw::test::run(sw::test::sw_bin() + " data check --dataroot " + root);
+  EXPECT_EQ(c.code, 1) << c.output;
+  auto cd = parse_output(c.output);
+  EXPECT_EQ(cd.root().find("occ_root")->str, d / "gts");
+  EXPECT_EQ(cd.root().find("occ_gt_present")->number, 19);
+  EXPECT_EQ(cd.root().find("occ_gt_missing")->number, 1);
+  EXPECT_EQ(cd.root().find("occ_gt_validated")->number, 3);
+  EXPECT_NE(cd.root().find("first_missing_occ_gt")->str.find("s19"), std::string::npos);
+  auto idx = sw::test::run(sw::test::sw_bin() + " data index --dataroot " + root);
+  EXPECT_EQ(idx.code, 0) << idx.output;
+  auto ins = sw::test::run(sw::test::sw_bin() + " data inspect --dataroot " + root + " --token s3");
+  EXPECT_EQ(ins.code, 0) << ins.output;
+  EXPECT_NE(parse_output(ins.output).root().find("occ_gt"), nullptr) << ins.output;  // GT of the layout read
+  // a named folder that does not exist, or two folders and none named: errors listing what is there
+  auto wrong = sw::test::run(sw::test::sw_bin() + " data check --dataroot " + root + " --version v1.0-trainval");
+  EXPECT_EQ(wrong.code, 1) << wrong.output;
+  EXPECT_NE(wrong.output.find("has v1.0-synth"), std::string::npos) << wrong.output;
+  std::filesystem::create_directories(d / "v1.0-mini");
+  auto two = sw::test::run(sw::test::sw_bin() + " data check --dataroot " + root);
+  EXPECT_EQ(two.code, 2) << two.output;
+  EXPECT_NE(two.output.find("v1.0-mini, v1.0-synth): pass --version"), std::string::npos) << two.output;
+}
+
+TEST(CliData, UnknownSceneListsTheScenesThereAre) {
+  TempDir d;
+  sw::test::write_tiny_tables(d / "v1.0-synth", 3);
+  const NuScenesTables t = NuScenesTables::load(d.path.string(), "v1.0-synth");
+  EXPECT_EQ(require_scene(t, "scene-0001"), 0);
+  const std::string msg = test::error_of<DataError>([&] { require_scene(t, "scene-0002"); });
+  EXPECT_NE(msg.find("scene 'scene-0002' is not in"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("did you mean 'scene-0001'?"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(1 scene: scene-0001)"), std::string::npos) << msg;
+  if (!have_cli()) GTEST_SKIP() << "sparseworld binary not built";
+  // `infer` checks the scene before it loads the checkpoint
+  auto r = sw::test::run(sw::test::sw_bin() + " infer --config " + std::string(SW_SOURCE_DIR) +
+                         "/configs/tiny.yaml --dataroot " + d.path.string() + " --checkpoint " + (d / "absent.pt") +
+                         " --scene scene-9999 --out " + (d / "out"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("scene 'scene-9999' is not in"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("scene-0001"), std::string::npos) << r.output;
 }

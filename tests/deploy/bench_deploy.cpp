@@ -1,5 +1,5 @@
 // Timings for docs/deploy.md §4 (not part of the normal run):
-//   SW_CPU_ALLOCATOR=default build/tests/test_deploy --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Bench*'
+//   build/tests/test_deploy --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Bench*'
 // configs/tiny.yaml as it is (ResNet-18, 64-d, 3 frames x 6 cameras of 96 x 256, 320 + 80 queries, 200 x 200 x 16
 // grid), random-init weights; streaming on a synthetic scene of 10 key frames with the tiny config's image size.
 #include <chrono>

@@ -1,15 +1,20 @@
 // Streaming inference: the frame-cache path equals the full (non-streaming) path on a synthetic scene; the
-// backbone runs once per key frame; `sparseworld infer` writes the agreed output layout.
+// backbone runs once per key frame; `sparseworld infer` writes the agreed output layout, whose trajectory file
+// eval-plan scores as it is.
 #include "deploy/scene_stream.h"
 
 #include <torch/torch.h>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 
+#include "data/json.h"
 #include "data/npz.h"
+#include "data/temporal.h"
 #include "deploy/inference_path.h"
 #include "deploy_test_util.h"
+#include "eval/plan_eval.h"
 #include "synth_fixture.h"
 #include "test_util.h"
 #include "train/checkpoint.h"
@@ -112,9 +117,17 @@ TEST(Stream, InferCommandWritesTheAgreedLayout) {
   const std::string lat = test::read_file(dir / "out/latency.csv");
   EXPECT_EQ(lat.rfind("token,backbone_ms,head_ms,total_ms\n", 0), 0u) << lat;
   EXPECT_EQ(std::count(lat.begin(), lat.end(), '\n'), static_cast<long>(samples.size() + 1));
+  EXPECT_EQ(traj.rfind("{\n  \"frame\": \"ego\",\n  \"units\": \"m\",\n  \"waypoints\": \"cumulative\",\n"
+                      "  \"step_s\": 0.5,\n  \"trajectories\": {", 0),
+            0u) << traj.substr(0, 200);
+  const PlanFile plans = read_plan_file(dir / "out/trajectories.json");
+  EXPECT_EQ(plans.frame, PlanFrame::kEgo);
+  EXPECT_EQ(plans.waypoints.size(), samples.size());
   for (size_t i = 0; i < samples.size(); ++i) {
     auto r = streamer.step(samples[i]);
-    EXPECT_NE(traj.find("\"" + r.token + "\": [["), std::string::npos);
+    ASSERT_EQ(plans.waypoints.count(r.token), 1u) << r.token;
+    EXPECT_LT((plans.waypoints.at(r.token) - waypoints_lidar_to_ego(r.result.trajectory[0], r.ego2lidar))
+                  .abs().max().item<double>(), 1e-5) << r.token;
     for (int64_t k = 0; k <= 6; ++k) {
       const std::string f = dir / ("out/predictions/" + std::to_string(k) + "/" + r.token + ".npz");
       ASSERT_TRUE(test::fs::exists(f)) << f;
@@ -125,6 +138,51 @@ TEST(Stream, InferCommandWritesTheAgreedLayout) {
       EXPECT_EQ(std::count(labels.mask_camera.begin(), labels.mask_camera.end(), 1), kOccVoxels);
     }
   }
+}
+
+// eval-plan takes infer's trajectories.json without --frame: the header says "ego", and the waypoints are mapped
+// back into the LiDAR frame, so the L2 is the one of the model's LiDAR-frame plan against the GT. A scene of 7
+// key frames gives its first one the 6 future frames planning needs; the other tokens are left out by the filter.
+TEST(Stream, EvalPlanScoresInfersTrajectoriesWithoutFrame) {
+  SW_REQUIRE_CLI();
+  const std::string world = test::synth_dataset(1, 7, 0, 11);
+  const std::vector<std::string> extra = {"data.version=v1.0-synth", "data.train_split=all", "data.val_split=all"};
+  std::vector<std::string> in_process = extra;
+  in_process.push_back("data.dataroot=" + world);
+  Config cfg = test::deploy_config(in_process);
+  SparseWorld model = test::deploy_model(cfg, 5);
+  test::TempDir dir;
+  CheckpointWriter w;
+  w.put_module("model/", *model);
+  w.commit(dir / "model.pt");
+  SceneStreamer streamer(model, cfg);
+  const std::string scene = streamer.tables().scenes[0].name;
+  const auto samples = streamer.scene_samples(scene);
+  ASSERT_EQ(samples.size(), 7u);
+  auto res = test::run(test::sw_bin() + " infer" + test::deploy_cli_config(extra) + " --checkpoint " +
+                       (dir / "model.pt") + " --dataroot " + world + " --scene " + scene + " --out " + (dir / "out") +
+                       " --device cpu --no-predictions");
+  ASSERT_EQ(res.code, 0) << res.output;
+
+  const auto first = streamer.step(samples[0]);
+  test::write_file(dir / "filter.txt", first.token + "\n");
+  res = test::run(test::sw_bin() + " eval-plan --pred " + (dir / "out/trajectories.json") + " --dataroot " + world +
+                  " --version v1.0-synth --filter-tokens " + (dir / "filter.txt") + " --json " + (dir / "plan.json"));
+  ASSERT_EQ(res.code, 0) << res.output;
+  EXPECT_NE(res.output.find("ego-frame waypoints mapped"), std::string::npos) << res.output;
+  // UniAD's L2 at 3 s is ||pred_6 - gt_6|| of the one sample, in the LiDAR frame the model plans in
+  const TemporalSample ts = build_temporal_sample(streamer.tables(), samples[0], TemporalOptions{});
+  const auto pred = first.result.trajectory[0];
+  const double expected = std::hypot(pred[5][0].item<double>() - ts.waypoints[5].x(),
+                                     pred[5][1].item<double>() - ts.waypoints[5].y());
+  const auto doc = json::Document::from_file(dir / "plan.json");
+  const json::Value* uniad = doc.root().find("uniad");
+  ASSERT_NE(uniad, nullptr);
+  const json::Value* l2 = uniad->find("l2_3s");
+  ASSERT_NE(l2, nullptr);
+  ASSERT_EQ(l2->type, json::Type::Number);
+  EXPECT_NEAR(l2->number, expected, 1e-3);
+  EXPECT_GT(expected, 0.0);
 }
 
 }  // namespace

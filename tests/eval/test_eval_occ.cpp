@@ -1,5 +1,5 @@
-// eval-occ: prediction folder vs Occ3D GT tree, through the library and the CLI; the real Occ3D frame scored
-// against itself.
+// eval-occ: prediction folder vs Occ3D GT tree, through the library and the CLI (one folder, and the per-horizon
+// layout of `eval --save-predictions` / `infer`); the real Occ3D frame scored against itself.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "data/data_fixtures.h"
 #include "data/npz.h"
 #include "eval/occ_dir_eval.h"
 #include "test_util.h"
@@ -172,6 +173,112 @@ TEST(EvalOcc, CommandLine) {
   EXPECT_NE(r.output.find("is not a folder"), std::string::npos) << r.output;
   r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + " --gt-root " + t.gt + " --mask visible");
   EXPECT_EQ(r.code, 2) << r.output;
+}
+
+// The per-horizon layout on the data tests' tables (one scene, key frames s0 .. s11): the GT of frame f has one car
+// voxel at (f, 0, 0); <pred>/predictions/<k>/s<c>.npz is the GT of frame c + k, so every horizon scores 100 while
+// copying the current frame (disjoint cars) scores 0. Frame 10 + 2 lies past the scene's end.
+struct HorizonTree {
+  TempDir dir;
+  std::string root, gt, pred;
+  HorizonTree() : root(dir / "nus"), gt(dir / "nus/gts"), pred(dir / "out") {
+    sw::test::write_tiny_tables(root + "/v1.0-test", 12);
+    std::vector<uint8_t> cam(kV, 1);
+    for (int f = 0; f < 12; ++f) write_gt(gt + "/scene-0001/s" + std::to_string(f) + "/labels.npz", car_at(f), cam, cam);
+    for (int k = 0; k <= 2; ++k)
+      for (int c : {3, 4, 10})
+        if (c + k < 12)
+          write_pred(pred + "/predictions/" + std::to_string(k) + "/s" + std::to_string(c) + ".npz", car_at(c + k));
+        else
+          write_pred(pred + "/predictions/" + std::to_string(k) + "/s" + std::to_string(c) + ".npz", car_at(0));
+  }
+  static std::vector<uint8_t> car_at(int f) {
+    std::vector<uint8_t> sem(kV, 17);
+    sem[vox(f, 0, 0)] = 4;
+    return sem;
+  }
+};
+
+TEST(EvalOcc, ScoresEveryHorizonOfAPredictionsFolder) {
+  HorizonTree t;
+  const sw::OccHorizonFolders layout = sw::find_horizon_folders(t.pred);
+  EXPECT_EQ(layout.root, t.pred + "/predictions");
+  EXPECT_EQ(layout.offsets, (std::vector<int64_t>{0, 1, 2}));
+  EXPECT_EQ(sw::find_horizon_folders(t.pred + "/predictions").offsets, layout.offsets);  // the folder itself
+  EXPECT_TRUE(sw::find_horizon_folders(t.gt).offsets.empty());
+  const auto tables = sw::NuScenesTables::load(t.root, "v1.0-test", {false});
+  const auto r = sw::evaluate_occ_horizons(layout, {0, 1, 2}, t.gt, tables);
+  for (int64_t k : {0, 1, 2}) {
+    EXPECT_DOUBLE_EQ(r.model.at(k).miou(), 1.0) << k;
+    EXPECT_DOUBLE_EQ(r.model.at(k).geometric_iou(), 1.0) << k;
+    EXPECT_EQ(r.num_pred.at(k), 3) << k;
+  }
+  EXPECT_EQ(r.model.at(2).num_samples(), 2);  // s10 + 2 is past the end of the 12-frame scene
+  EXPECT_EQ(r.past_scene_end.at(2), 1);
+  EXPECT_EQ(r.past_scene_end.at(1), 0);
+  ASSERT_TRUE(r.has_copy);
+  EXPECT_DOUBLE_EQ(r.copy.at(0).miou(), 1.0);
+  EXPECT_DOUBLE_EQ(r.copy.at(1).miou(), 0.0);
+  EXPECT_DOUBLE_EQ(r.copy.at(2).geometric_iou(), 0.0);
+  const std::string js = sw::occ_horizons_json(r);
+  EXPECT_NE(js.find("\"0.5s\": {\"offset\": 1, \"miou\": 100"), std::string::npos) << js;
+  EXPECT_NE(js.find("\"num_past_scene_end\": 1"), std::string::npos) << js;
+  EXPECT_NE(js.find("\"baseline_copy\": {\"0s\": {\"miou\": 100"), std::string::npos) << js;
+  // a GT frame c+k that is missing, and a token the tables do not know
+  fs::remove_all(t.gt + "/scene-0001/s6");
+  std::string e = error_of([&] { sw::evaluate_occ_horizons(layout, {0, 1, 2}, t.gt, tables); });
+  EXPECT_NE(e.find("s4 (frame c+2 = s6)"), std::string::npos) << e;
+  write_gt(t.gt + "/scene-0001/s6/labels.npz", HorizonTree::car_at(6), std::vector<uint8_t>(kV, 1),
+           std::vector<uint8_t>(kV, 1));
+  write_pred(t.pred + "/predictions/1/nope.npz", HorizonTree::car_at(0));
+  e = error_of([&] { sw::evaluate_occ_horizons(layout, {1}, t.gt, tables); });
+  EXPECT_NE(e.find("not key frames of the nuScenes tables: nope"), std::string::npos) << e;
+  // the one-folder reader points at the horizon folders instead of "no files"
+  e = error_of([&] { sw::evaluate_occ_dir(t.pred, t.gt); });
+  EXPECT_NE(e.find("per-horizon folders"), std::string::npos) << e;
+  EXPECT_NE(e.find("predictions/<k>/"), std::string::npos) << e;
+}
+
+TEST(EvalOcc, CommandLineScoresEveryHorizon) {
+  SW_REQUIRE_CLI();
+  const std::string bin = sw::test::sw_bin();
+  HorizonTree t;
+  const std::string js = t.dir / "h.json", csv = t.dir / "h.csv";
+  // --dataroot defaults to the folder above --gt-root, --version to its only v1.0-* folder
+  auto r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + " --gt-root " + t.gt + " --horizons all --json " + js +
+                         " --csv " + csv);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| metric (%) | 0 s | 0.5 s | 1 s | Avg. |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| mIoU | 100.00 | 100.00 | 100.00 | 100.00 |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| mIoU, copy current frame | 100.00 | 0.00 | 0.00 | 0.00 |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| mIoU, most frequent class |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("- samples: 0 s: 3, 0.5 s: 3, 1 s: 2"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1 of 3 predictions of 2/ are for a key frame past their scene's end"), std::string::npos)
+      << r.output;
+  EXPECT_NE(sw::test::read_file(js).find("\"1s\": {\"offset\": 2, \"miou\": 100"), std::string::npos);
+  EXPECT_NE(sw::test::read_file(csv).find("baseline_copy/miou,100.00,0.00,0.00,0.00"), std::string::npos);
+  // default horizons: eval.horizons (0, 2, 4, 6) that have a folder
+  r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + " --gt-root " + t.gt);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| metric (%) | 0 s | 1 s | Avg. |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("has no folder 4/"), std::string::npos) << r.output;
+  // one horizon folder is scored as that horizon (its files are forecasts of key frame c+k), not against c
+  r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + "/predictions/1/ --gt-root " + t.gt);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| metric (%) | 0.5 s | Avg. |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| mIoU | 100.00 | 100.00 |"), std::string::npos) << r.output;
+  // the tables cannot be found: a usage error that says why they are needed
+  r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + " --gt-root " + t.gt + " --dataroot " + (t.dir / "none"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("needs the nuScenes tables"), std::string::npos) << r.output;
+  r = sw::test::run(bin + " eval-occ --pred-dir " + t.pred + " --gt-root " + t.gt + " --horizons 0,5");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("has no folder 5/ (present: 0, 1, 2)"), std::string::npos) << r.output;
+  // an empty folder names the layouts it looked for
+  fs::create_directories(t.dir / "empty");
+  r = sw::test::run(bin + " eval-occ --pred-dir " + (t.dir / "empty") + " --gt-root " + t.gt);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("predictions/<k>/"), std::string::npos) << r.output;
 }
 
 TEST(EvalOcc, RealOcc3DFrameAgainstItself) {

@@ -155,4 +155,58 @@ TEST(OccMetrics, CurrentFrameOnlyHasNoAverage) {
   EXPECT_NE(md.find("- protocol: -"), std::string::npos) << md;
 }
 
+// The trivial baselines from the GT counts: predicting one label at every voxel.
+TEST(OccMetrics, ConstantPredictionBaseline) {
+  sw::OccConfusion c;
+  c.add(labels({4, 4, 4, 0, 17, 17, 17, 17}), labels({17, 17, 17, 17, 17, 17, 17, 17}));
+  EXPECT_EQ(c.gt_counts()[4], 3);
+  EXPECT_EQ(c.gt_counts()[17], 4);
+  EXPECT_EQ(c.most_frequent_gt_class(), 4);
+  const sw::OccConfusion car = c.constant_prediction(4);
+  EXPECT_EQ(car.num_samples(), 1);
+  EXPECT_EQ(car.at(17, 4), 4);
+  EXPECT_DOUBLE_EQ(car.per_class_iou()[4], 3.0 / 8);  // union = every voxel
+  EXPECT_DOUBLE_EQ(car.miou(), (3.0 / 8 + 0.0) / 2);  // class 0 present in the GT, never predicted
+  EXPECT_DOUBLE_EQ(car.geometric_iou(), 0.5);         // 4 occupied of 8
+  const sw::OccConfusion free = c.constant_prediction(17);
+  EXPECT_DOUBLE_EQ(free.miou(), 0.0);
+  EXPECT_DOUBLE_EQ(free.geometric_iou(), 0.0);
+  EXPECT_THROW(c.constant_prediction(18), sw::Error);
+}
+
+// The forecast table shows the copy-current-frame and most-frequent-class baselines next to the model.
+TEST(OccMetrics, TableShowsTheBaselinesNextToTheModel) {
+  sw::ForecastOccEvaluator ev({0, 2}), copy({0, 2});
+  const auto g0 = labels({4, 4, 17, 17}), g2 = labels({17, 4, 4, 17});
+  ev.add(0, g0, g0);
+  ev.add(2, g2, g2);
+  copy.add(0, g0, g0);
+  copy.add(2, g2, g0);  // the current frame against the 1 s GT: car IoU 1/3, occupied IoU 1/3
+  const auto baselines = sw::occ_standard_baselines(ev, copy);
+  ASSERT_EQ(baselines.size(), 2u);
+  const std::string md = sw::occ_table_markdown(ev, {}, baselines);
+  const size_t model = md.find("| mIoU | 100.00 | 100.00 | 100.00 |");
+  const size_t cp = md.find("| mIoU, copy current frame | 100.00 | 33.33 | 33.33 |");
+  const size_t mf = md.find("| mIoU, most frequent class | 50.00 | 50.00 | 50.00 |");
+  const size_t iou = md.find("| IoU | 100.00 | 100.00 | 100.00 |");
+  ASSERT_NE(model, std::string::npos) << md;
+  ASSERT_NE(cp, std::string::npos) << md;
+  ASSERT_NE(mf, std::string::npos) << md;
+  ASSERT_NE(iou, std::string::npos) << md;
+  EXPECT_LT(model, cp);
+  EXPECT_LT(cp, mf);
+  EXPECT_LT(mf, iou);
+  EXPECT_NE(md.find("| IoU, copy current frame | 100.00 | 33.33 | 33.33 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| IoU, most frequent class | 50.00 | 50.00 | 50.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("- copy current frame: the 0 s prediction scored against the ground truth of every horizon."),
+            std::string::npos) << md;
+  EXPECT_EQ(md.find("car, copy"), std::string::npos) << md;  // per-class rows stay the model's
+  const std::string csv = sw::occ_table_csv(ev, {}, baselines);
+  EXPECT_NE(csv.find("\nmIoU,100.00,100.00,100.00\nbaseline_copy/miou,100.00,33.33,33.33\n"
+                     "baseline_most_frequent/miou,50.00,50.00,50.00\nIoU,"),
+            std::string::npos) << csv;
+  // without baselines the table is the model's alone, as before
+  EXPECT_EQ(sw::occ_table_markdown(ev, {}).find("copy"), std::string::npos);
+}
+
 }  // namespace

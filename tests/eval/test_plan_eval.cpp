@@ -184,8 +184,10 @@ TEST(PlanEval, CommandLine) {
   sw::test::write_file(fx.dir / "pred.json", js);
   sw::test::write_file(fx.dir / "filter.txt", "s10\ns9\n");
   const std::string out = fx.dir / "plan.json";
+  // a file without the header needs --frame
   auto r = sw::test::run(bin + " eval-plan --pred " + (fx.dir / "pred.json") + " --dataroot " + fx.root +
-                         " --version v1.0-test --filter-tokens " + (fx.dir / "filter.txt") + " --json " + out);
+                         " --version v1.0-test --filter-tokens " + (fx.dir / "filter.txt") + " --json " + out +
+                         " --frame lidar");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("| L2 (m), ST-P3: avg up to T | 10.00 | 10.00 | 10.00 | 10.00 |"), std::string::npos)
       << r.output;
@@ -196,6 +198,113 @@ TEST(PlanEval, CommandLine) {
                     " --version v1.0-test");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("nope.json"), std::string::npos) << r.output;
+}
+
+// The two frames of a trajectory file: eval-plan reads the header and maps ego-frame waypoints back into the LiDAR
+// frame the metric scores; a file that does not say is refused with the ways to say it.
+TEST(PlanEval, CommandLineReadsTheFrameOfTheFile) {
+  SW_REQUIRE_CLI();
+  const std::string bin = sw::test::sw_bin();
+  Fixture fx;
+  const auto t = fx.tables();
+  const auto s = sw::build_temporal_sample(t, t.sample_index("s10"), {});
+  const torch::Tensor lidar = shifted_gt(t, "s10", 0, 10);  // 10 m ahead: L2 10, inside the car
+  sw::write_plan_file(fx.dir / "ego.json", {{"s10", sw::plan_lidar_to_ego(lidar, s.lidar2ego)}}, sw::PlanFrame::kEgo);
+  sw::write_plan_file(fx.dir / "lidar.json", {{"s10", lidar}}, sw::PlanFrame::kLidar);
+  const std::string base = bin + " eval-plan --dataroot " + fx.root + " --version v1.0-test --pred ";
+  for (const char* f : {"ego.json", "lidar.json"}) {
+    auto r = sw::test::run(base + (fx.dir / f));
+    ASSERT_EQ(r.code, 0) << f << "\n" << r.output;
+    EXPECT_NE(r.output.find("| L2 (m), ST-P3: avg up to T | 10.00 | 10.00 | 10.00 | 10.00 |"), std::string::npos)
+        << f << "\n" << r.output;
+    EXPECT_NE(r.output.find("| Col. (%), ST-P3: avg up to T | 100.00 |"), std::string::npos) << f << "\n" << r.output;
+  }
+  // the same ego-frame numbers without the header: refused, then accepted with --frame ego
+  const std::string bare_js = sw::test::read_file(fx.dir / "ego.json");
+  const size_t at = bare_js.find("\"s10\"");
+  ASSERT_NE(at, std::string::npos) << bare_js;
+  sw::test::write_file(fx.dir / "bare.json", "{" + bare_js.substr(at, bare_js.find("]]") + 2 - at) + "}");
+  auto r = sw::test::run(base + (fx.dir / "bare.json"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("does not say which frame"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--frame lidar"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("\"frame\": \"lidar\""), std::string::npos) << r.output;
+  r = sw::test::run(base + (fx.dir / "bare.json") + " --frame ego");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| L2 (m), ST-P3: avg up to T | 10.00 | 10.00 | 10.00 | 10.00 |"), std::string::npos)
+      << r.output;
+  // read as LiDAR-frame positions they are far off: the mix-up the header prevents
+  r = sw::test::run(base + (fx.dir / "bare.json") + " --frame lidar");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("| L2 (m), ST-P3: avg up to T | 10.00 |"), std::string::npos) << r.output;
+  // --frame against the header
+  r = sw::test::run(base + (fx.dir / "ego.json") + " --frame lidar");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("contradicts"), std::string::npos) << r.output;
+}
+
+TEST(PlanEval, TrajectoryFileHeader) {
+  TempDir d;
+  const torch::Tensor wp = torch::tensor({1.5f, 2.f, 3.f, 4.25f, 5.f, 6.f, 7.f, 8.f, 9.f, 10.f, 11.f, 12.125f}).reshape({6, 2});
+  sw::write_plan_file(d / "t.json", {{"tok", wp}}, sw::PlanFrame::kEgo);
+  const std::string text = sw::test::read_file(d / "t.json");
+  EXPECT_NE(text.find("\"frame\": \"ego\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"units\": \"m\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"waypoints\": \"cumulative\""), std::string::npos) << text;
+  sw::PlanFile f = sw::read_plan_file(d / "t.json");
+  EXPECT_EQ(f.frame, sw::PlanFrame::kEgo);
+  EXPECT_FALSE(f.per_step);
+  ASSERT_EQ(f.waypoints.count("tok"), 1u);
+  EXPECT_TRUE(torch::equal(f.waypoints["tok"], wp));
+  // per-step displacements are summed into positions
+  sw::test::write_file(d / "steps.json", R"({"frame": "lidar", "units": "m", "waypoints": "per_step", "step_s": 0.5,
+    "trajectories": {"tok": [[0, 1], [0, 1], [0, 1], [0, 1], [1, 1], [0, 1.5]]}})");
+  f = sw::read_plan_file(d / "steps.json");
+  EXPECT_EQ(f.frame, sw::PlanFrame::kLidar);
+  EXPECT_TRUE(f.per_step);
+  EXPECT_FLOAT_EQ(f.waypoints["tok"][5][0].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f.waypoints["tok"][5][1].item<float>(), 6.5f);
+  // the header-less form: unknown frame
+  sw::test::write_file(d / "bare.json", "{\"tok\": [[0, 1], [0, 2], [0, 3], [0, 4], [0, 5], [0, 6]]}");
+  EXPECT_EQ(sw::read_plan_file(d / "bare.json").frame, sw::PlanFrame::kUnknown);
+  // header errors name the key
+  const std::string traj = R"("trajectories": {"tok": [[0, 1], [0, 2], [0, 3], [0, 4], [0, 5], [0, 6]]})";
+  auto err = [&](const std::string& header) {
+    sw::test::write_file(d / "bad.json", "{" + header + traj + "}");
+    return sw::test::error_of<sw::DataError>([&] { sw::read_plan_file(d / "bad.json"); }, "<no DataError>");
+  };
+  EXPECT_NE(err(R"("frame": "world", )").find("\"frame\" must be"), std::string::npos);
+  EXPECT_NE(err(R"("frame": "ego", "units": "cm", )").find("\"units\" must be \"m\""), std::string::npos);
+  EXPECT_NE(err(R"("frame": "ego", "step_s": 1.0, )").find("step_s"), std::string::npos);
+  EXPECT_NE(err(R"("frame": "ego", "waypoints": "deltas", )").find("per_step"), std::string::npos);
+  EXPECT_NE(err(R"("frame": "ego", "fram": "x", )").find("unknown header key \"fram\""), std::string::npos);
+  EXPECT_NE(err(R"("units": "m", )").find("no \"frame\""), std::string::npos);
+  sw::test::write_file(d / "nolist.json", R"({"frame": "ego"})");
+  EXPECT_THROW(sw::read_plan_file(d / "nolist.json"), sw::DataError);
+}
+
+// Ego-frame waypoints (the LiDAR frame of the fixture is the ego frame turned by -90 deg and moved 0.9 m forward)
+// score exactly as their LiDAR-frame originals once the evaluator is told their frame.
+TEST(PlanEval, EgoFrameWaypointsScoreAsTheirLidarOriginals) {
+  Fixture fx;
+  const auto t = fx.tables();
+  const auto s = sw::build_temporal_sample(t, t.sample_index("s10"), {});
+  const torch::Tensor lidar = shifted_gt(t, "s10", 0.3f, 4.f);
+  const torch::Tensor ego = sw::plan_lidar_to_ego(lidar, s.lidar2ego);
+  // x forward in the ego frame is y in the LiDAR frame, 0.9 m ahead
+  EXPECT_NEAR(ego[0][0].item<float>(), lidar[0][1].item<float>() + 0.9f, 1e-4);
+  EXPECT_NEAR(ego[0][1].item<float>(), -lidar[0][0].item<float>(), 1e-4);
+  EXPECT_LT((sw::plan_ego_to_lidar(ego, s.lidar2ego) - lidar).abs().max().item<float>(), 1e-5);
+  const auto a = sw::evaluate_planning(t, {{"s10", lidar}}, {}, {});
+  const auto b = sw::evaluate_planning(t, {{"s10", ego}}, {}, {}, sw::PlanFrame::kEgo);
+  const auto wrong = sw::evaluate_planning(t, {{"s10", ego}}, {}, {});  // ego numbers read as LiDAR ones
+  for (size_t h = 0; h < a.result.horizons.size(); ++h) {
+    EXPECT_NEAR(a.result.horizons[h].l2_stp3, b.result.horizons[h].l2_stp3, 1e-5) << h;
+    EXPECT_NEAR(a.result.horizons[h].l2_uniad, b.result.horizons[h].l2_uniad, 1e-5) << h;
+    EXPECT_DOUBLE_EQ(a.result.horizons[h].col_stp3, b.result.horizons[h].col_stp3) << h;
+    EXPECT_GT(std::abs(wrong.result.horizons[h].l2_stp3 - a.result.horizons[h].l2_stp3), 1.0) << h;
+  }
+  EXPECT_THROW(sw::evaluate_planning(t, {{"s10", ego}}, {}, {}, sw::PlanFrame::kUnknown), sw::Error);
 }
 
 }  // namespace

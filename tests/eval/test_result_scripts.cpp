@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "test_util.h"
 
@@ -19,6 +21,23 @@ std::string metrics_json(double miou1, double iou1, double l2_1, double col_1) {
          ", \"iou/2s\": 0.3, \"iou/3s\": 0.2, \"iou/avg\": 0.3, \"plan/l2_stp3/1s\": " + std::to_string(l2_1) +
          ", \"plan/l2_stp3/2s\": 0.5, \"plan/l2_stp3/3s\": 0.9, \"plan/col_stp3/1s\": " + std::to_string(col_1) +
          ", \"plan/col_stp3/2s\": 0.002, \"plan/col_stp3/3s\": 0.004}}";
+}
+
+// The same figures as metrics_json() as `eval` writes them now: percent (L2 in m), named in "units".
+std::string metrics_json_percent(double miou1, double iou1, double l2_1, double col_1) {
+  const std::vector<std::pair<std::string, double>> m = {
+      {"iou/0s", 50},          {"iou/1s", 100 * iou1},   {"iou/2s", 30},          {"iou/3s", 20},
+      {"iou/avg", 30},         {"miou/0s", 20},          {"miou/1s", 100 * miou1}, {"miou/2s", 10},
+      {"miou/3s", 5},          {"miou/avg", 10},         {"plan/col_stp3/1s", 100 * col_1},
+      {"plan/col_stp3/2s", 0.2}, {"plan/col_stp3/3s", 0.4}, {"plan/l2_stp3/1s", l2_1},
+      {"plan/l2_stp3/2s", 0.5}, {"plan/l2_stp3/3s", 0.9}};
+  std::string units, metrics;
+  for (const auto& [k, v] : m) {
+    units += std::string(units.empty() ? "" : ", ") + "\"" + k + "\": \"" + (k.rfind("plan/l2", 0) == 0 ? "m" : "percent") + "\"";
+    metrics += std::string(metrics.empty() ? "" : ", ") + "\"" + k + "\": " + std::to_string(v);
+  }
+  return "{\"protocol\": \"test protocol\", \"split\": \"val\", \"num_samples\": 3, \"config_hash\": \"abc\", "
+         "\"checkpoint\": \"k.pt\", \"units\": {" + units + "}, \"metrics\": {" + metrics + "}}";
 }
 
 TEST(PaperTables, PrintsOursPaperAndTheDifference) {
@@ -41,6 +60,41 @@ TEST(PaperTables, PrintsOursPaperAndTheDifference) {
   EXPECT_NE(t.find("| collision (%) ours stp3 | 0.10 | 0.20 | 0.40 | 0.23 |"), std::string::npos) << t;
   EXPECT_NE(t.find("test source"), std::string::npos) << t;
   EXPECT_NE(t.find("Ours: test protocol. Paper: P1."), std::string::npos) << t;
+}
+
+// A metrics.json in percent with its "units" record and an older one in fractions give the same tables.
+TEST(PaperTables, PercentAndFractionFilesGiveTheSameTables) {
+  test::TempDir d;
+  test::write_file(d / "old.json", metrics_json(0.1612, 0.4, 0.25, 0.001));
+  test::write_file(d / "new.json", metrics_json_percent(0.1612, 0.4, 0.25, 0.001));
+  const std::string pub = std::string(SW_SOURCE_DIR) + "/configs/paper/published_results.json";
+  auto a = test::run(py() + " " + script("paper_tables.py") + " " + (d / "old.json") + " --published " + pub);
+  auto b = test::run(py() + " " + script("paper_tables.py") + " " + (d / "new.json") + " --published " + pub);
+  ASSERT_EQ(a.code, 0) << a.output;
+  ASSERT_EQ(b.code, 0) << b.output;
+  EXPECT_EQ(a.output, b.output);
+  EXPECT_NE(b.output.find("| miou ours | 20.00 | 16.12 | 10.00 | 5.00 | 10.00 |"), std::string::npos) << b.output;
+  EXPECT_NE(b.output.find("| collision (%) ours stp3 | 0.10 | 0.20 | 0.40 | 0.23 |"), std::string::npos) << b.output;
+  EXPECT_NE(b.output.find("| L2 (m) ours stp3 | 0.25 | 0.50 | 0.90 | 0.55 |"), std::string::npos) << b.output;
+}
+
+TEST(AblationTables, PercentAndFractionFilesGiveTheSameTables) {
+  test::TempDir d;
+  for (const char* v : {"old", "new"}) {
+    const bool pct = std::string(v) == "new";
+    const std::string dir = d / v;
+    test::write_file(dir + "/full/eval/metrics.json",
+                     pct ? metrics_json_percent(0.15, 0.40, 0.3, 0.0) : metrics_json(0.15, 0.40, 0.3, 0.0));
+    test::write_file(dir + "/no_ego_state/eval/metrics.json",
+                     pct ? metrics_json_percent(0.14, 0.38, 0.6, 0.01) : metrics_json(0.14, 0.38, 0.6, 0.01));
+  }
+  auto a = test::run(py() + " " + script("ablation_tables.py") + " " + (d / "old"));
+  auto b = test::run(py() + " " + script("ablation_tables.py") + " " + (d / "new"));
+  ASSERT_EQ(a.code, 0) << a.output;
+  ASSERT_EQ(b.code, 0) << b.output;
+  EXPECT_EQ(a.output, b.output);
+  EXPECT_NE(b.output.find("| no ego-state input (`no_ego_state`) | 10.00 | 30.00 | 0.60 |"), std::string::npos)
+      << b.output;
 }
 
 TEST(PaperTables, RejectsAFileThatIsNotAnEvalOutput) {

@@ -1,4 +1,5 @@
 // Tests of the synthetic nuScenes/Occ3D generator (src/synth, docs/synth.md).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -679,6 +680,144 @@ TEST(SynthRender, GtVoxelsProjectOntoPixelsOfTheirClass) {
   if (const char* out = std::getenv("SW_SYNTH_PICTURE")) write_bytes(out, png_bytes(pic, pw, ph));
 }
 
+// ---- the output folder ------------------------------------------------------------------------------------------
+
+/// The names in `folder` (to see that no staging folder is left next to a world).
+std::vector<std::string> names_in(const fs::path& folder) {
+  std::vector<std::string> out;
+  for (auto& e : fs::directory_iterator(folder)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+/// The gts/<scene>/<sample_token> folders of a world.
+std::set<std::string> gt_folders(const fs::path& world) {
+  std::set<std::string> out;
+  for (auto& scene : fs::directory_iterator(world / "gts"))
+    for (auto& sample : fs::directory_iterator(scene.path())) out.insert(fs::relative(sample.path(), world).string());
+  return out;
+}
+
+struct StopRun {};  // thrown by on_progress below: not a sw::Error, so nothing else can be mistaken for it
+
+TEST(SynthOutput, ANonEmptyFolderIsRefusedWithoutOverwrite) {
+  TempDir parent;
+  const fs::path out = parent.path / "world";
+  generate(tiny(out.string(), 1));
+  sw::test::write_file((out / ".demo_1x3").string(), "");
+  const auto files = files_under(out);
+  const std::string samples = sw::test::read_file((out / "v1.0-synth/sample.json").string());
+  const std::string err = sw::test::error_of<ConfigError>([&] { generate(tiny(out.string(), 2)); }, "no error");
+  EXPECT_NE(err.find(out.string()), std::string::npos) << err;
+  EXPECT_NE(err.find("not empty"), std::string::npos) << err;
+  EXPECT_NE(err.find("pass --overwrite"), std::string::npos) << err;
+  EXPECT_EQ(files_under(out), files);
+  EXPECT_EQ(sw::test::read_file((out / "v1.0-synth/sample.json").string()), samples);
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});
+}
+
+TEST(SynthOutput, OverwriteReplacesTheOldWorldCompletely) {
+  TempDir parent, fresh;
+  const fs::path out = parent.path / "world";
+  SynthOptions old = tiny(out.string(), 1);
+  old.scenes = 2;
+  old.lidar_files = true;
+  generate(old);
+  sw::test::write_file((out / ".demo_2x3").string(), "");
+  sw::test::write_file((out / "sweeps/CAM_FRONT/old.jpg").string(), "old");
+  sw::test::write_file((out / "v1.0-synth/sw_index.bin").string(), "old index cache");
+  const std::set<std::string> old_gts = gt_folders(out);
+  ASSERT_TRUE(fs::exists(out / "gts/scene-0002"));
+  SynthOptions now = tiny(out.string(), 2);
+  now.overwrite = true;
+  generate(now);
+  // exactly what the same options write into an empty folder: nothing of the old world is left
+  const fs::path ref = fresh.path / "world";
+  generate(tiny(ref.string(), 2));
+  const auto files = files_under(out);
+  ASSERT_EQ(files, files_under(ref));
+  for (const auto& f : files)
+    EXPECT_EQ(sw::test::read_file((out / f).string()), sw::test::read_file((ref / f).string())) << f;
+  for (const char* gone : {"gts/scene-0002", "samples/LIDAR_TOP", "sweeps", ".demo_2x3", "v1.0-synth/sw_index.bin"})
+    EXPECT_FALSE(fs::exists(out / gone)) << gone;
+  for (const auto& g : old_gts) EXPECT_FALSE(fs::exists(out / g)) << g;
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});  // no staging folder left
+}
+
+TEST(SynthOutput, OverwriteRefusesAFolderHoldingAnythingElse) {
+  TempDir parent;
+  const fs::path out = parent.path / "world";
+  generate(tiny(out.string(), 1));
+  const auto files = files_under(out);
+  SynthOptions o = tiny(out.string(), 2);
+  o.overwrite = true;
+  sw::test::write_file((out / "notes.txt").string(), "mine");
+  std::string err = sw::test::error_of<ConfigError>([&] { generate(o); }, "no error");
+  EXPECT_NE(err.find((out / "notes.txt").string()), std::string::npos) << err;
+  EXPECT_NE(err.find("nothing was changed"), std::string::npos) << err;
+  EXPECT_EQ(sw::test::read_file((out / "notes.txt").string()), "mine");
+  fs::remove(out / "notes.txt");
+  EXPECT_EQ(files_under(out), files);
+  // a table folder that synth did not write (real nuScenes tables, say) is not replaced either
+  sw::test::write_file((out / "v1.0-mini/log.json").string(), "[\n{\"token\": \"a\", \"vehicle\": \"n015\"}\n]\n");
+  err = sw::test::error_of<ConfigError>([&] { generate(o); }, "no error");
+  EXPECT_NE(err.find((out / "v1.0-mini/log.json").string()), std::string::npos) << err;
+  EXPECT_TRUE(fs::exists(out / "v1.0-mini/log.json"));
+  EXPECT_TRUE(fs::exists(out / "v1.0-synth/sample.json"));
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});
+}
+
+TEST(SynthOutput, AFailedRunLeavesTheOldWorldAndNoStagingFolder) {
+  TempDir parent;
+  const fs::path out = parent.path / "world";
+  generate(tiny(out.string(), 1));
+  const auto files = files_under(out);
+  const std::string samples = sw::test::read_file((out / "v1.0-synth/sample.json").string());
+  SynthOptions o = tiny(out.string(), 2);
+  o.overwrite = true;
+  o.on_progress = [](int done, int) {
+    if (done == 2) throw StopRun{};  // after key frames were written into the staging folder
+  };
+  EXPECT_THROW(generate(o), StopRun);
+  EXPECT_EQ(files_under(out), files);
+  EXPECT_EQ(sw::test::read_file((out / "v1.0-synth/sample.json").string()), samples);
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});
+  o.out = (parent.path / "new").string();  // into a new folder: nothing at all is left
+  EXPECT_THROW(generate(o), StopRun);
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});
+  // on_progress sees every key frame, in order
+  std::vector<int> seen;
+  o.on_progress = [&](int done, int total) {
+    seen.push_back(done);
+    EXPECT_EQ(total, 3);
+  };
+  generate(o);
+  EXPECT_EQ(seen, (std::vector<int>{1, 2, 3}));
+  EXPECT_TRUE(fs::exists(parent.path / "new/v1.0-synth/sample.json"));
+  EXPECT_EQ(names_in(parent.path), (std::vector<std::string>{"new", "world"}));
+}
+
+TEST(SynthOutput, AbsentEmptyAndUnusableFolders) {
+  TempDir parent;
+  const fs::path nested = parent.path / "a/b/world";  // parents are created
+  generate(tiny(nested.string() + "/", 1));           // a trailing separator names the same folder
+  EXPECT_TRUE(fs::exists(nested / "v1.0-synth/sample.json"));
+  EXPECT_EQ(names_in(parent.path / "a/b"), std::vector<std::string>{"world"});
+  fs::create_directories(parent.path / "empty");
+  generate(tiny((parent.path / "empty").string(), 1));
+  EXPECT_TRUE(fs::exists(parent.path / "empty/gts/scene-0001"));
+  sw::test::write_file((parent.path / "file").string(), "x");
+  std::string err = sw::test::error_of<ConfigError>([&] { generate(tiny((parent.path / "file").string(), 1)); });
+  EXPECT_NE(err.find("is not a folder"), std::string::npos) << err;
+  SynthOptions bad = tiny((parent.path / "v").string(), 1);
+  for (const char* name : {"", "gts", "a/b", ".."}) {
+    bad.version = name;
+    err = sw::test::error_of<ConfigError>([&] { generate(bad); });
+    EXPECT_NE(err.find("--version-name"), std::string::npos) << name << ": " << err;
+  }
+  EXPECT_FALSE(fs::exists(parent.path / "v"));
+}
+
 // ---- the CLI ----------------------------------------------------------------------------------------------------
 
 TEST(SynthCli, WritesDatasetAndRejectsBadSize) {
@@ -696,6 +835,33 @@ TEST(SynthCli, WritesDatasetAndRejectsBadSize) {
   auto bad = sw::test::run(sw::test::sw_bin() + " synth --out " + dir.path.string() + " --image-size 48by32");
   EXPECT_EQ(bad.code, 2) << bad.output;
   EXPECT_NE(bad.output.find("--image-size"), std::string::npos);
+}
+
+// The CLI side of SynthOutput.*: a non-empty --out is a usage error (exit 2) naming the folder, --overwrite replaces
+// the world (old GT folders and the demo's stamp gone) without a staging folder left next to it.
+TEST(SynthCli, NonEmptyOutIsExitCode2UntilOverwrite) {
+  SW_REQUIRE_CLI();
+  TempDir parent;
+  const fs::path out = parent.path / "world";
+  const std::string cmd = sw::test::sw_bin() + " synth --out " + out.string() +
+                          " --scenes 1 --samples-per-scene 2 --image-size 48x32 --threads 2";
+  auto r = sw::test::run(cmd + " --seed 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  sw::test::write_file((out / ".demo_1x2").string(), "");
+  const std::set<std::string> old_gts = gt_folders(out);
+  r = sw::test::run(cmd + " --seed 2");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(out.string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--overwrite"), std::string::npos) << r.output;
+  EXPECT_EQ(gt_folders(out), old_gts);
+  EXPECT_TRUE(fs::exists(out / ".demo_1x2"));
+  r = sw::test::run(cmd + " --seed 2 --overwrite");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(out / ".demo_1x2"));
+  const std::set<std::string> new_gts = gt_folders(out);
+  EXPECT_EQ(new_gts.size(), 2u);
+  for (const auto& g : old_gts) EXPECT_EQ(new_gts.count(g), 0u) << g;
+  EXPECT_EQ(names_in(parent.path), std::vector<std::string>{"world"});
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/optim/adamw.h>
 
+#include <cmath>
+
 #include "core/error.h"
 #include "test_util.h"
 #include "train/lr_schedule.h"
@@ -120,20 +122,113 @@ TEST(Checkpoint, FailedCommitLeavesTheOldFileIntact) {
     EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "temporary file left behind: " << e.path();
 }
 
+void write_epoch(const CheckpointManager& m, int64_t epoch) {
+  CheckpointWriter w;
+  w.put("meta/epoch", epoch);
+  w.commit(m.epoch_path(epoch));
+}
+
 TEST(CheckpointManager, KeepsLastKAndFindsLatest) {
   test::TempDir d;
   CheckpointManager m(d / "ckpt", 2);
   EXPECT_EQ(m.latest(), "");
-  for (int64_t e = 0; e < 5; ++e) {
-    CheckpointWriter w;
-    w.put("meta/epoch", e);
-    w.commit(m.epoch_path(e));
+  for (int64_t e = 1; e <= 10; ++e) {
+    write_epoch(m, e);
     m.on_saved(e);
   }
-  EXPECT_FALSE(test::fs::exists(m.epoch_path(2)));
-  EXPECT_TRUE(test::fs::exists(m.epoch_path(3)));
-  EXPECT_EQ(m.latest(), m.epoch_path(4));  // numeric, not lexicographic order
-  EXPECT_EQ(test::read_file(d / "ckpt/latest.txt"), "epoch_4.pt\n");
+  EXPECT_FALSE(test::fs::exists(m.epoch_path(8)));
+  EXPECT_TRUE(test::fs::exists(m.epoch_path(9)));
+  EXPECT_EQ(m.latest(), m.epoch_path(10));  // numeric, not lexicographic order
+  EXPECT_EQ(m.epoch_path(10), d / "ckpt/epoch_10.pt");
+  EXPECT_FALSE(test::fs::exists(d / "ckpt/latest.txt"));
+}
+
+// latest.pt names the newest checkpoint written, loads as it, and is replaced without temporary files left over.
+TEST(CheckpointManager, LatestPtNamesTheNewestCheckpoint) {
+  test::TempDir d;
+  CheckpointManager m(d / "ckpt", 2);
+  for (int64_t e = 1; e <= 3; ++e) {
+    write_epoch(m, e);
+    m.on_saved(e);
+    ASSERT_TRUE(test::fs::exists(m.latest_path())) << "after epoch " << e;
+    EXPECT_EQ(CheckpointReader(m.latest_path()).integer("meta/epoch"), e);
+    EXPECT_TRUE(test::fs::equivalent(m.latest_path(), m.epoch_path(e)));
+  }
+  EXPECT_EQ(m.latest_path(), d / "ckpt/latest.pt");
+  if (test::fs::is_symlink(m.latest_path()))  // relative, so the run folder can be moved
+    EXPECT_EQ(test::fs::read_symlink(m.latest_path()).string(), "epoch_3.pt");
+  for (const auto& e : test::fs::directory_iterator(d / "ckpt"))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left behind: " << e.path();
+  // a run resumed from an older checkpoint: latest.pt, not the highest number, is the newest
+  CheckpointManager m3(d / "ckpt", 3);
+  write_epoch(m3, 1);
+  m3.on_saved(1);
+  write_epoch(m3, 2);
+  m3.on_saved(2);
+  EXPECT_TRUE(test::fs::exists(m3.epoch_path(3)));
+  EXPECT_EQ(m3.latest(), m3.epoch_path(2));
+  // pruning never removes the checkpoint just written, whatever its number
+  CheckpointManager m1(d / "ckpt", 1);
+  write_epoch(m1, 1);
+  m1.on_saved(1);
+  EXPECT_TRUE(test::fs::exists(m1.epoch_path(1)));
+  EXPECT_FALSE(test::fs::exists(m1.epoch_path(2)));
+  EXPECT_FALSE(test::fs::exists(m1.epoch_path(3)));
+  EXPECT_EQ(m1.latest(), m1.epoch_path(1));
+}
+
+// Run folders written before latest.pt (0-based epoch_0.pt ... and latest.txt) still resume from their newest file,
+// and continue into the same folder.
+TEST(CheckpointManager, FoldersOfZeroBasedNamesStillResume) {
+  test::TempDir d;
+  CheckpointManager m(d / "ckpt", 3);
+  write_epoch(m, 0);
+  EXPECT_EQ(m.latest(), m.epoch_path(0));
+  write_epoch(m, 1);
+  test::write_file(d / "ckpt/latest.txt", "epoch_1.pt\n");
+  EXPECT_EQ(m.latest(), m.epoch_path(1));
+  EXPECT_EQ(CheckpointReader(m.latest()).integer("meta/epoch"), 1);
+  write_epoch(m, 3);  // the next epoch after a resume, named 1-based
+  m.on_saved(3);
+  EXPECT_EQ(m.latest(), m.epoch_path(3));
+  EXPECT_FALSE(test::fs::exists(d / "ckpt/latest.txt"));
+  EXPECT_TRUE(test::fs::exists(m.epoch_path(0)));  // 3 kept
+}
+
+TEST(CheckpointManager, BestFollowsTheMetricAndOutlivesPruning) {
+  test::TempDir d;
+  CheckpointManager m(d / "ckpt", 1);
+  EXPECT_FALSE(m.best().has_value());
+  write_epoch(m, 1);
+  m.on_saved(1);
+  EXPECT_TRUE(m.update_best(1, "miou/avg", 0.10, true));  // nothing recorded yet
+  write_epoch(m, 2);
+  m.on_saved(2);
+  EXPECT_FALSE(test::fs::exists(m.epoch_path(1)));  // pruned, best.pt keeps its content
+  EXPECT_FALSE(m.update_best(2, "miou/avg", 0.05, true));
+  EXPECT_FALSE(m.update_best(2, "miou/avg", 0.10, true));  // a tie keeps the earlier one
+  EXPECT_FALSE(m.update_best(2, "miou/avg", std::nan(""), true));
+  EXPECT_EQ(CheckpointReader(m.best_path()).integer("meta/epoch"), 1);
+  auto b = m.best();
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->metric, "miou/avg");
+  EXPECT_DOUBLE_EQ(b->value, 0.10);
+  EXPECT_TRUE(b->higher_is_better);
+  EXPECT_EQ(b->epoch, 1);
+  write_epoch(m, 3);
+  m.on_saved(3);
+  EXPECT_TRUE(m.update_best(3, "miou/avg", 0.25, true));
+  EXPECT_EQ(CheckpointReader(m.best_path()).integer("meta/epoch"), 3);
+  EXPECT_EQ(m.best()->epoch, 3);
+  // lower is better for an error; another metric starts over
+  EXPECT_TRUE(m.update_best(3, "plan/l2_stp3/3s", 2.5, false));
+  write_epoch(m, 4);
+  m.on_saved(4);
+  EXPECT_FALSE(m.update_best(4, "plan/l2_stp3/3s", 2.6, false));
+  EXPECT_TRUE(m.update_best(4, "plan/l2_stp3/3s", 2.4, false));
+  EXPECT_EQ(CheckpointReader(m.best_path()).integer("meta/epoch"), 4);
+  EXPECT_NE(test::read_file(d / "ckpt/best.json").find("\"checkpoint\": \"epoch_4.pt\""), std::string::npos)
+      << test::read_file(d / "ckpt/best.json");
 }
 
 }  // namespace

@@ -81,7 +81,7 @@ TEST(DataParallel, TwoProcessesMatchOneWithDoubleBatch) {
                             free_tcp_port(), {{kWorkerVar, two_dir}, {kDataVar, data}});
   ASSERT_EQ(rc, 0) << "a worker process failed (see its output above)";
   Config two = dp_config(data, two_dir, 1);
-  const std::string ckpt2 = two_dir + "/checkpoints/epoch_2.pt";
+  const std::string ckpt2 = two_dir + "/checkpoints/latest.pt";
   ASSERT_TRUE(test::fs::exists(ckpt2));
 
   // the initial parameters (same seed) for scale: training must have moved them far more than the tolerance

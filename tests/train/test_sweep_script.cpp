@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "synth_fixture.h"
 #include "test_util.h"
@@ -42,6 +44,50 @@ TEST(SweepTable, RowsPerSeedMeanAndTheMarginOverCopy) {
   EXPECT_NE(t.find("| 18.4k | 0.70 |"), std::string::npos) << t;
   EXPECT_NE(t.find("- `fast`: train.lr=2e-3"), std::string::npos) << t;
   EXPECT_NE(t.find("- `base`: (none)"), std::string::npos) << t;
+}
+
+// The same figures as metrics() as `eval` writes them now: percent (L2 in m, voxels per sample), named in "units".
+std::string metrics_percent(double miou1, double copy1, double vox1) {
+  const std::vector<std::pair<std::string, double>> m = {
+      {"baseline_copy/iou/1s", 27},    {"baseline_copy/miou/1s", 100 * copy1}, {"iou/0s", 30},
+      {"iou/1s", 25},                  {"miou/0s", 3},                         {"miou/1s", 100 * miou1},
+      {"miou/2s", 1},                  {"miou/3s", 0.5},                       {"miou/avg", 2},
+      {"occupied_voxels/pred/1s", vox1}, {"plan/l2_stp3/1s", 0.3}, {"plan/l2_stp3/2s", 0.6}, {"plan/l2_stp3/3s", 1.2}};
+  std::string units, vals;
+  for (const auto& [k, v] : m) {
+    const std::string u = k.rfind("plan/l2", 0) == 0 ? "m" : k.rfind("occupied", 0) == 0 ? "voxels per sample" : "percent";
+    units += std::string(units.empty() ? "" : ", ") + "\"" + k + "\": \"" + u + "\"";
+    vals += std::string(vals.empty() ? "" : ", ") + "\"" + k + "\": " + std::to_string(v);
+  }
+  return "{\"units\": {" + units + "}, \"metrics\": {" + vals + "}}";
+}
+
+// metrics.json in percent with "units" (what eval writes) and in fractions (older runs) tabulate alike, also mixed
+// in one sweep.
+TEST(SweepTable, PercentAndFractionFilesGiveTheSameTable) {
+  test::TempDir d;
+  for (const char* v : {"old", "new", "mixed"}) {
+    const std::string dir = d / v;
+    const bool pct = std::string(v) == "new";
+    test::write_file(dir + "/sweep.txt", "base\nfast train.lr=2e-3\n");
+    test::write_file(dir + "/base/seed17/full/eval/metrics.json",
+                     pct ? metrics_percent(0.0211, 0.0227, 18420) : metrics(0.0211, 0.0227, 18420));
+    test::write_file(dir + "/base/seed2/full/eval/metrics.json",
+                     pct || std::string(v) == "mixed" ? metrics_percent(0.0183, 0.0239, 16000)
+                                                      : metrics(0.0183, 0.0239, 16000));
+    test::write_file(dir + "/fast/seed17/full/eval/metrics.json",
+                     pct ? metrics_percent(0.0300, 0.0250, 21000) : metrics(0.0300, 0.0250, 21000));
+  }
+  auto a = test::run(py() + " " + script("sweep_table.py") + " " + (d / "old"));
+  auto b = test::run(py() + " " + script("sweep_table.py") + " " + (d / "new"));
+  auto c = test::run(py() + " " + script("sweep_table.py") + " " + (d / "mixed"));
+  ASSERT_EQ(a.code, 0) << a.output;
+  ASSERT_EQ(b.code, 0) << b.output;
+  ASSERT_EQ(c.code, 0) << c.output;
+  EXPECT_EQ(a.output, b.output);
+  EXPECT_EQ(a.output, c.output);
+  EXPECT_NE(b.output.find("| **`base` mean** | 2 | 3.00 | 1.97 | 2.33 | -0.36 |"), std::string::npos) << b.output;
+  EXPECT_NE(b.output.find("| 18.4k | 0.70 |"), std::string::npos) << b.output;
 }
 
 TEST(Sweep, ChecksEveryRunBeforeTraining) {

@@ -1,16 +1,23 @@
 // End-to-end training on a tiny synthetic dataset: exact resume, learning signal, evaluation outputs.
 #include "train/trainer.h"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
+#include <spdlog/sinks/sink.h>
+#include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
 #include "core/config.h"
+#include "core/strings.h"
+#include "data/json.h"
 #include "synth_fixture.h"
 #include "train_fixtures.h"
 #include "test_util.h"
 #include "train/checkpoint.h"
 #include "train/evaluator.h"
+#include "train/plot.h"
 
 namespace sw {
 namespace {
@@ -18,16 +25,58 @@ namespace {
 /// One tiny dataset for the whole binary (2 scenes x 14 key frames = 2 training samples per scene).
 const std::string& tiny_dataset() { return test::synth_dataset(2, 14, 1, 5); }
 
-Config tiny_config(const std::string& work_dir, const std::string& overlay = "") {
-  const std::string root = tiny_dataset();
-  std::vector<std::string> files{std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"};
-  if (!overlay.empty()) files.push_back(overlay);
-  std::vector<std::string> o{"work_dir=" + work_dir, "data.dataroot=" + root, "data.train_split=all",
+/// The --set overrides of tiny_config on top of configs/tiny.yaml, then `extra`.
+std::vector<std::string> tiny_overrides(const std::string& work_dir, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> o{"work_dir=" + work_dir, "data.dataroot=" + tiny_dataset(), "data.train_split=all",
                              "data.val_split=all"};
   for (const auto& m : test::micro_model_overrides()) o.push_back(m);
   for (const char* t : {"train.epochs=3", "train.finetune_epoch=1", "train.warmup_iters=2", "train.log_interval=1"})
     o.push_back(t);
-  return load_config(files, o);
+  o.insert(o.end(), extra.begin(), extra.end());
+  return o;
+}
+
+Config tiny_config(const std::string& work_dir, const std::string& overlay = "", const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> files{std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml"};
+  if (!overlay.empty()) files.push_back(overlay);
+  return load_config(files, tiny_overrides(work_dir, extra));
+}
+
+/// `sparseworld train` on the config of tiny_config(work_dir, "", extra), then `args`.
+test::RunResult train_cli(const std::string& work_dir, const std::vector<std::string>& extra, const std::string& args) {
+  std::string cmd = test::sw_bin() + " train --config " + std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml";
+  for (const auto& o : tiny_overrides(work_dir, extra)) cmd += " --set '" + o + "'";
+  return test::run(cmd + " --device cpu --no-progress " + args);
+}
+
+/// Every file under `dir` (relative path -> bytes): what a command must leave unchanged.
+std::map<std::string, std::string> folder_snapshot(const std::string& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : test::fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) out[test::fs::relative(e.path(), dir).string()] = test::read_file(e.path().string());
+  return out;
+}
+
+/// The program's info lines reach the run's log.txt (the tests log warnings only) but not the console.
+struct InfoLinesToLogFile {
+  spdlog::level::level_enum logger_level, console_level;
+  InfoLinesToLogFile()
+      : logger_level(spdlog::default_logger()->level()),
+        console_level(spdlog::default_logger()->sinks().front()->level()) {
+    spdlog::default_logger()->sinks().front()->set_level(std::max(logger_level, spdlog::level::warn));
+    spdlog::default_logger()->set_level(spdlog::level::info);
+  }
+  ~InfoLinesToLogFile() {
+    spdlog::default_logger()->set_level(logger_level);
+    spdlog::default_logger()->sinks().front()->set_level(console_level);
+  }
+};
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
 }
 
 std::map<std::string, torch::Tensor> final_params(const std::string& ckpt, const Config& cfg) {
@@ -83,6 +132,252 @@ TEST(Trainer, RefusesChangedConfigOnResume) {
   }
   o.allow_config_change = true;
   EXPECT_NO_THROW(train(changed, o));
+}
+
+// A resume refused for a changed config (here of a finished run, as `train --set train.lr=5e-4 --resume auto`)
+// leaves every file of the run folder as it was: config.yaml still describes the checkpoints.
+TEST(Trainer, RefusedResumeLeavesTheRunFolderUnchanged) {
+  test::TempDir a;
+  const std::string run = a / "run";
+  const std::vector<std::string> two_steps{"train.epochs=2", "train.max_iters_per_epoch=1"};
+  TrainOptions o;
+  o.progress = false;
+  o.device = "cpu";
+  ASSERT_EQ(train(tiny_config(run, "", two_steps), o).global_step, 2);
+  const std::string config_yaml = test::read_file(run + "/config.yaml");
+  const auto before = folder_snapshot(run);
+  std::vector<std::string> changed = two_steps;
+  changed.push_back("train.lr=5e-4");
+  o.resume = "auto";
+  const std::string err = test::error_of<ConfigError>([&] { train(tiny_config(run, "", changed), o); }, "no error");
+  EXPECT_NE(err.find("train.lr"), std::string::npos) << err;
+  EXPECT_EQ(test::read_file(run + "/config.yaml"), config_yaml);
+  EXPECT_EQ(folder_snapshot(run), before);
+  SW_REQUIRE_CLI();
+  auto r = train_cli(run, changed, "--resume auto");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("train.lr"), std::string::npos) << r.output;
+  EXPECT_EQ(test::read_file(run + "/config.yaml"), config_yaml);
+  EXPECT_EQ(folder_snapshot(run), before);
+}
+
+// The checks that need no training come before the work dir is created.
+TEST(Trainer, FailedUpFrontChecksCreateNoWorkDir) {
+  test::TempDir a;
+  TrainOptions o;
+  o.progress = false;
+  o.device = "cpu";
+  const std::string run = a / "run";
+  std::string err = test::error_of<DataError>(
+      [&] { train(tiny_config(run, "", {"data.dataroot=" + (a / "no_such_root")}), o); }, "no error");
+  EXPECT_NE(err.find("no_such_root"), std::string::npos) << err;
+  EXPECT_FALSE(test::fs::exists(run));
+  err = test::error_of<DataError>([&] { train(tiny_config(run, "", {"data.version=v1.0-nope"}), o); }, "no error");
+  EXPECT_NE(err.find("v1.0-nope"), std::string::npos) << err;
+  EXPECT_FALSE(test::fs::exists(run));
+  err = test::error_of<DataError>(
+      [&] { train(tiny_config(run, "", {"model.backbone.pretrained=" + (a / "r18.pt")}), o); }, "no error");
+  EXPECT_NE(err.find("r18.pt"), std::string::npos) << err;
+  EXPECT_FALSE(test::fs::exists(run));
+  err = test::error_of<ConfigError>(
+      [&] { train(tiny_config(run, "", {"train.eval_interval=1", "train.best_metric=miou/1sec"}), o); }, "no error");
+  EXPECT_NE(err.find("train.best_metric"), std::string::npos) << err;
+  EXPECT_NE(err.find("did you mean 'miou/1s'"), std::string::npos) << err;
+  EXPECT_FALSE(test::fs::exists(run));
+  // a resume of a folder whose data root has gone changes nothing there either
+  ASSERT_EQ(train(tiny_config(run, "", {"train.epochs=2", "train.max_iters_per_epoch=1"}), o).global_step, 2);
+  const auto before = folder_snapshot(run);
+  o.resume = "auto";
+  o.allow_config_change = true;  // a longer schedule
+  EXPECT_THROW(train(tiny_config(run, "", {"train.epochs=3", "train.max_iters_per_epoch=1",
+                                           "data.dataroot=" + (a / "no_such_root")}),
+                     o),
+               DataError);
+  EXPECT_EQ(folder_snapshot(run), before);
+}
+
+// One epoch numbering: "epoch N/E" in the log, epoch_<N>.pt, "epoch": N in metrics.jsonl; latest.pt names the newest
+// checkpoint; resuming the finished run trains nothing, writes nothing and names its last checkpoint.
+TEST(Trainer, OneEpochNumberingLatestPtAndAFinishedRun) {
+  test::TempDir a;
+  const std::string run = a / "run";
+  const std::vector<std::string> extra{"train.epochs=2", "train.max_iters_per_epoch=2"};
+  const Config c = tiny_config(run, "", extra);
+  TrainOptions o;
+  o.progress = false;
+  o.device = "cpu";
+  TrainResult r;
+  {
+    InfoLinesToLogFile info;
+    r = train(c, o);
+  }
+  ASSERT_EQ(r.global_step, 4);
+  EXPECT_FALSE(r.already_complete);
+  EXPECT_EQ(r.epochs_completed, 2);
+  const std::string ck = run + "/checkpoints/";
+  EXPECT_EQ(r.last_checkpoint, ck + "epoch_2.pt");
+  EXPECT_TRUE(test::fs::exists(ck + "epoch_1.pt"));
+  EXPECT_FALSE(test::fs::exists(ck + "epoch_0.pt"));
+  EXPECT_FALSE(test::fs::exists(ck + "epoch_3.pt"));
+  // latest.pt is the newest checkpoint and loads as one
+  ASSERT_TRUE(test::fs::exists(ck + "latest.pt"));
+  EXPECT_TRUE(test::fs::equivalent(ck + "latest.pt", ck + "epoch_2.pt"));
+  EXPECT_EQ(CheckpointReader(ck + "latest.pt").integer("meta/epoch"), 2);
+  auto pl = final_params(ck + "latest.pt", c), pe = final_params(r.last_checkpoint, c);
+  for (auto& [k, v] : pe) EXPECT_TRUE(torch::equal(v, pl.at(k))) << k;
+  // the log names each epoch and then its checkpoint with the same number
+  const auto log = lines_of(test::read_file(run + "/log.txt"));
+  for (int n = 1; n <= 2; ++n) {
+    const std::string head = "train: epoch " + std::to_string(n) + "/2 (", saved = "train: checkpoint " + ck + "epoch_" +
+                                                                                    std::to_string(n) + ".pt";
+    size_t ih = log.size(), is = log.size();
+    for (size_t i = 0; i < log.size(); ++i) {
+      if (ih == log.size() && log[i].find(head) != std::string::npos) ih = i;
+      if (is == log.size() && log[i].find(saved) != std::string::npos) is = i;
+    }
+    ASSERT_LT(ih, log.size()) << head << " not in the log";
+    ASSERT_LT(is, log.size()) << saved << " not in the log";
+    EXPECT_LT(ih, is);
+    if (n == 1) {
+      const std::string next = "train: epoch 2/2 (";
+      for (size_t i = 0; i < is; ++i) EXPECT_EQ(log[i].find(next), std::string::npos) << "epoch_1.pt saved after " << next;
+    }
+  }
+  EXPECT_NE(test::read_file(run + "/log.txt")
+                .find("train: done: 2 epoch(s) in this run, 2/2 complete, 4 steps (0 skipped); last checkpoint " + ck +
+                      "epoch_2.pt"),
+            std::string::npos);
+  // metrics.jsonl: the same epoch numbers, and where finetuning starts (finetune_epoch 1: after step 2)
+  const std::string jsonl = test::read_file(run + "/metrics.jsonl");
+  EXPECT_NE(jsonl.find("{\"kind\":\"train\",\"step\":2,\"epoch\":1,"), std::string::npos) << jsonl;
+  EXPECT_NE(jsonl.find("{\"kind\":\"train\",\"step\":4,\"epoch\":2,"), std::string::npos) << jsonl;
+  EXPECT_EQ(jsonl.find("\"epoch\":0,"), std::string::npos) << jsonl;
+  const auto marks = read_phase_marks(run + "/metrics.jsonl");
+  ASSERT_EQ(marks.size(), 1u);
+  EXPECT_DOUBLE_EQ(marks[0].step, 2.0);
+  EXPECT_TRUE(marks[0].major);
+
+  // resuming the finished run
+  const auto before = folder_snapshot(run);
+  o.resume = "auto";
+  auto again = train(c, o);
+  EXPECT_TRUE(again.already_complete);
+  EXPECT_EQ(again.global_step, 4);
+  EXPECT_EQ(again.last_checkpoint, ck + "epoch_2.pt");
+  const std::string msg = describe_result(again);
+  EXPECT_NE(msg.find("complete"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(ck + "epoch_2.pt"), std::string::npos) << msg;
+  EXPECT_EQ(folder_snapshot(run), before);
+  SW_REQUIRE_CLI();
+  auto cli = train_cli(run, extra, "--resume auto");
+  EXPECT_EQ(cli.code, 0) << cli.output;
+  EXPECT_NE(cli.output.find("the run is complete (2/2 epochs, 4 steps)"), std::string::npos) << cli.output;
+  EXPECT_NE(cli.output.find("Last checkpoint: " + ck + "epoch_2.pt"), std::string::npos) << cli.output;
+  EXPECT_EQ(folder_snapshot(run), before);
+}
+
+// With evaluation while training, checkpoints/best.pt is the evaluated checkpoint with the best train.best_metric
+// (here a planning error: lower is better), also when checkpoint_interval would not have kept that epoch's file.
+TEST(Trainer, KeepsTheBestCheckpointByTheConfiguredMetric) {
+  test::TempDir a;
+  const std::string run = a / "run";
+  const Config c = tiny_config(run, "", {"train.epochs=2", "train.max_iters_per_epoch=1", "train.eval_interval=1",
+                                         "train.eval_max_samples=1", "train.checkpoint_interval=5",
+                                         "train.best_metric=plan/l2_stp3/3s"});
+  TrainOptions o;
+  o.progress = false;
+  o.device = "cpu";
+  auto r = train(c, o);
+  const std::string ck = run + "/checkpoints/";
+  ASSERT_TRUE(test::fs::exists(ck + "epoch_1.pt"));  // evaluated, so kept for best.pt
+  const auto evals = read_log_curves(run + "/metrics.jsonl", "eval");
+  ASSERT_EQ(evals.count("eval/plan/l2_stp3/3s"), 1u);
+  const Curve& l2 = evals.at("eval/plan/l2_stp3/3s");
+  ASSERT_EQ(l2.y.size(), 2u);
+  const int64_t best_epoch = l2.y[1] < l2.y[0] ? 2 : 1;  // strictly better replaces
+  EXPECT_EQ(r.best_checkpoint, ck + "best.pt");
+  CheckpointManager m(ck, c.train.keep_last);
+  auto b = m.best();
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->metric, "plan/l2_stp3/3s");
+  EXPECT_FALSE(b->higher_is_better);
+  EXPECT_EQ(b->epoch, best_epoch);
+  EXPECT_DOUBLE_EQ(b->value, l2.y[static_cast<size_t>(best_epoch - 1)]);
+  EXPECT_EQ(CheckpointReader(ck + "best.pt").integer("meta/epoch"), best_epoch);
+  EXPECT_EQ(test::read_file(ck + "best.pt"), test::read_file(ck + "epoch_" + std::to_string(best_epoch) + ".pt"));
+  EXPECT_NE(describe_result(r).find("best " + ck + "best.pt"), std::string::npos) << describe_result(r);
+  EXPECT_NE(test::read_file(ck + "best.json").find("\"unit\": \"m\""), std::string::npos)
+      << test::read_file(ck + "best.json");
+
+  // one unit everywhere: every eval/<key> of metrics.jsonl (and TensorBoard) is metrics.json's <key> of that
+  // epoch's evaluation, in its unit (scores and shares in percent, L2 in metres), named in the line's "units"
+  int evaluated = 0;
+  for (const auto& line : lines_of(test::read_file(run + "/metrics.jsonl"))) {
+    if (line.find("\"kind\":\"eval\"") == std::string::npos) continue;
+    ++evaluated;
+    const auto doc = json::Document::from_string(line, "metrics.jsonl");
+    const json::Value* units = doc.root().find("units");
+    ASSERT_NE(units, nullptr) << line.substr(0, 300);
+    ASSERT_EQ(units->type, json::Type::Object);
+    const auto mdoc = json::Document::from_file(run + "/eval_epoch_" + std::to_string(evaluated) + "/metrics.json");
+    const json::Value* metrics = mdoc.root().find("metrics");
+    const json::Value* metric_units = mdoc.root().find("units");
+    ASSERT_TRUE(metrics && metric_units);
+    int compared = 0;
+    for (const auto& [key, value] : metrics->members) {
+      if (value.type != json::Type::Number) continue;  // non-finite: null in metrics.json, left out of the log
+      const std::string name = "eval/" + std::string(key);
+      const json::Value* logged = doc.root().find(name);
+      const json::Value* unit = units->find(name);
+      const json::Value* metric_unit = metric_units->find(key);
+      ASSERT_TRUE(logged && unit && metric_unit) << name;
+      EXPECT_NEAR(logged->number, value.number, 1e-7 * std::max(1.0, std::abs(value.number))) << name;
+      EXPECT_EQ(unit->str, metric_unit->str) << name;
+      ++compared;
+    }
+    EXPECT_GT(compared, 20);
+    ASSERT_NE(units->find("eval/miou/avg"), nullptr);
+    EXPECT_EQ(units->find("eval/miou/avg")->str, "percent");
+    EXPECT_EQ(units->find("eval/plan/l2_stp3/3s")->str, "m");
+  }
+  EXPECT_EQ(evaluated, 2);
+}
+
+// best.json records the unit of its value (metrics.json's: percent for the scores). One written before the unit
+// holds the scores as fractions; it is read in percent, so that a resumed run ranks its evaluations against it.
+TEST(Trainer, BestJsonWithoutUnitIsReadInTheUnitsOfMetricsJson) {
+  test::TempDir d;
+  CheckpointManager m(d / "ckpt", 5);
+  for (int e = 1; e <= 4; ++e) test::write_file(m.epoch_path(e), "checkpoint " + std::to_string(e));
+  test::write_file(m.best_path(), "checkpoint 1");
+  auto old_best = [&](const std::string& metric, double value, bool higher) {
+    test::write_file(d / "ckpt/best.json", "{\"metric\": \"" + metric + "\", \"value\": " + format_double(value) +
+                                               ", \"higher_is_better\": " + (higher ? "true" : "false") +
+                                               ", \"epoch\": 1, \"checkpoint\": \"epoch_1.pt\"}\n");
+  };
+  old_best("miou/avg", 0.05, true);  // 5 %
+  ASSERT_TRUE(m.best().has_value());
+  EXPECT_NEAR(m.best()->value, 5.0, 1e-12);
+  EXPECT_FALSE(m.update_best(2, "miou/avg", 4.0, true));  // 4 % does not beat 5 %
+  EXPECT_TRUE(m.update_best(2, "miou/avg", 6.0, true));
+  EXPECT_NE(test::read_file(d / "ckpt/best.json").find("\"unit\": \"percent\""), std::string::npos)
+      << test::read_file(d / "ckpt/best.json");
+  EXPECT_DOUBLE_EQ(m.best()->value, 6.0);
+  EXPECT_EQ(m.best()->epoch, 2);
+  // a rate, lower is better: 2 % recorded as 0.02
+  old_best("plan/col_stp3/3s", 0.02, false);
+  EXPECT_FALSE(m.update_best(3, "plan/col_stp3/3s", 2.5, false));
+  EXPECT_TRUE(m.update_best(3, "plan/col_stp3/3s", 1.5, false));
+  EXPECT_EQ(m.best()->epoch, 3);
+  // metres were metres before too
+  old_best("plan/l2_stp3/3s", 2.5, false);
+  EXPECT_DOUBLE_EQ(m.best()->value, 2.5);
+  EXPECT_FALSE(m.update_best(4, "plan/l2_stp3/3s", 2.6, false));
+  EXPECT_TRUE(m.update_best(4, "plan/l2_stp3/3s", 2.4, false));
+  // a unit the metric does not have: no best recorded yet
+  test::write_file(d / "ckpt/best.json", "{\"metric\": \"miou/avg\", \"value\": 5.0, \"unit\": \"m\", "
+                                         "\"higher_is_better\": true, \"epoch\": 1, \"checkpoint\": \"epoch_1.pt\"}\n");
+  EXPECT_FALSE(m.best().has_value());
 }
 
 TEST(Trainer, WritesLogsAndEvaluates) {

@@ -130,12 +130,26 @@ TEST(VizCli, PicturesOfASyntheticDrivePredictionEqualsGt) {
 }
 
 TEST(VizCli, VersionIsTheOnlyTableFolder) {
+  // --version resolves as in every command (sw::resolve_table_version): a data root without tables is a data
+  // error (exit 1), several table folders and no --version a usage error (exit 2); both name what is there
+  if (!fs::exists(sw::test::sw_bin())) GTEST_SKIP() << "sparseworld binary not built";
   sw::test::TempDir dir;
+  const std::string cmd = sw::test::sw_bin() + " visualize --pred " + (dir / "pred") + " --out " + (dir / "pics") +
+                          " --dataroot ";
+  auto none = sw::test::run(cmd + dir.path.string());
+  EXPECT_EQ(none.code, 1) << none.output;
+  EXPECT_NE(none.output.find("has no nuScenes table folder"), std::string::npos) << none.output;
+  auto absent = sw::test::run(cmd + (dir / "absent"));
+  EXPECT_EQ(absent.code, 1) << absent.output;
+  EXPECT_NE(absent.output.find("is not a folder"), std::string::npos) << absent.output;
   fs::create_directories(dir / "v1.0-mini");
-  EXPECT_EQ(resolve_version(dir.path.string(), ""), "v1.0-mini");
-  EXPECT_EQ(resolve_version(dir.path.string(), "v1.0-trainval"), "v1.0-trainval");
   fs::create_directories(dir / "v1.0-test");
-  EXPECT_THROW(resolve_version(dir.path.string(), ""), sw::ConfigError);
+  auto two = sw::test::run(cmd + dir.path.string());
+  EXPECT_EQ(two.code, 2) << two.output;
+  EXPECT_NE(two.output.find("v1.0-mini, v1.0-test): pass --version"), std::string::npos) << two.output;
+  auto named = sw::test::run(cmd + dir.path.string() + " --version v1.0-trainval");
+  EXPECT_EQ(named.code, 1) << named.output;
+  EXPECT_NE(named.output.find("has v1.0-mini, v1.0-test"), std::string::npos) << named.output;
 }
 
 }  // namespace

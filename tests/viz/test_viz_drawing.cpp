@@ -1,9 +1,14 @@
 // The viz building blocks on hand-made inputs: BEV column rule and orientation, the Occ3D colour map, PNG and
-// GIF round trips (own decoders and Pillow), the projection of a voxel onto a camera image, the BEV figure.
+// GIF round trips (own decoders and Pillow), the projection of a voxel onto a camera image, the BEV figure, the
+// planned waypoints of trajectory files in either frame.
+#include <torch/torch.h>
+
 #include <Eigen/Dense>
 #include <random>
+#include <sstream>
 
 #include "core/error.h"
+#include "eval/plan_eval.h"
 #include "test_util.h"
 #include "viz/bev.h"
 #include "viz/bev_figure.h"
@@ -12,6 +17,7 @@
 #include "viz/gif.h"
 #include "viz/palette.h"
 #include "viz/png.h"
+#include "viz/visualize.h"
 
 namespace sw::viz {
 namespace {
@@ -294,6 +300,64 @@ TEST(VizFigure, PredictionAndGtRowsAreIdenticalForIdenticalGridsAndTrajectoriesA
   in.gt_bev[2].clear();
   const Canvas fig3 = render_bev_figure(in, scale);
   EXPECT_EQ(fig3.at(L.panel_x(2) + 5, L.panel_y(1) + 5), kMissingPanel);
+}
+
+// visualize draws a plan in the sample's ego frame whatever frame its file names: a LiDAR-frame file, the same
+// plan written in the ego frame, and a header-less file (what eval and infer wrote before the header: ego frame)
+// give the same waypoints and the same picture; the LiDAR numbers drawn as ego positions would be another one.
+TEST(VizTrajectories, LidarAndEgoFrameFilesDrawTheSamePlan) {
+  // nuScenes-like mounting: LiDAR x right = ego -y, LiDAR y forward = ego x, 0.9 m ahead, 1.8 m up
+  Eigen::Matrix4d lidar2ego;
+  lidar2ego << 0, 1, 0, 0.9, -1, 0, 0, 0, 0, 0, 1, 1.8, 0, 0, 0, 1;
+  const torch::Tensor lidar =
+      torch::tensor({1.f, 10.f, -2.f, 0.f, 0.5f, 3.f, 1.f, 6.f, 2.5f, 9.f, 4.f, 12.f}).view({6, 2});
+  const torch::Tensor ego = plan_lidar_to_ego(lidar, lidar2ego);
+  test::TempDir d;
+  write_plan_file(d / "lidar.json", {{"tok", lidar}}, PlanFrame::kLidar);
+  write_plan_file(d / "ego.json", {{"tok", ego}}, PlanFrame::kEgo);
+  std::ostringstream old;
+  old.precision(9);
+  old << "{\"tok\": [";
+  for (int64_t s = 0; s < 6; ++s)
+    old << (s ? ", " : "") << "[" << ego[s][0].item<float>() << ", " << ego[s][1].item<float>() << "]";
+  old << "]}\n";
+  test::write_file(d / "old.json", old.str());
+
+  const PlanFile fl = read_planned_trajectories(d / "lidar.json");
+  const PlanFile fe = read_planned_trajectories(d / "ego.json");
+  const PlanFile fo = read_planned_trajectories(d / "old.json");
+  EXPECT_EQ(fl.frame, PlanFrame::kLidar);
+  EXPECT_EQ(fe.frame, PlanFrame::kEgo);
+  EXPECT_EQ(fo.frame, PlanFrame::kEgo);
+  const auto wl = planned_waypoints_ego(fl.waypoints.at("tok"), fl.frame, lidar2ego);
+  const auto we = planned_waypoints_ego(fe.waypoints.at("tok"), fe.frame, lidar2ego);
+  const auto wo = planned_waypoints_ego(fo.waypoints.at("tok"), fo.frame, lidar2ego);
+  ASSERT_EQ(wl.size(), 6u);
+  EXPECT_NEAR(wl[0].x(), 10.9, 1e-5);  // LiDAR (1, 10) -> ego (10 + 0.9, -1)
+  EXPECT_NEAR(wl[0].y(), -1.0, 1e-5);
+  EXPECT_NEAR(wl[1].x(), 0.9, 1e-5);  // LiDAR (-2, 0) -> ego (0.9, 2)
+  EXPECT_NEAR(wl[1].y(), 2.0, 1e-5);
+  EXPECT_EQ(wl, we);
+  EXPECT_EQ(wl, wo);
+  EXPECT_THROW(planned_waypoints_ego(lidar, PlanFrame::kUnknown, lidar2ego), Error);
+
+  auto picture = [&](const std::vector<Eigen::Vector2d>& wp) {
+    BevFigureInput in;
+    in.title = "plan";
+    in.horizon_labels = {horizon_title(0)};
+    in.pred_bev = {std::vector<uint8_t>(40000, kFree)};
+    in.gt_bev = in.pred_bev;
+    in.cur2frame = {Eigen::Matrix4d::Identity()};
+    in.pred_traj = {{0.9, 0.0}};  // the LiDAR origin, then the waypoints (as visualize draws them)
+    in.pred_traj.insert(in.pred_traj.end(), wp.begin(), wp.end());
+    return render_bev_figure(in, 1).rgb();
+  };
+  const auto drawn = picture(wl);
+  EXPECT_TRUE(drawn == picture(we));
+  EXPECT_TRUE(drawn == picture(wo));
+  std::vector<Eigen::Vector2d> raw;
+  for (int64_t s = 0; s < 6; ++s) raw.emplace_back(lidar[s][0].item<float>(), lidar[s][1].item<float>());
+  EXPECT_FALSE(drawn == picture(raw));
 }
 
 }  // namespace
