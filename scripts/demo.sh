@@ -32,6 +32,8 @@ if [ ! -f "$stamp" ] || [ ! -d "$DATA/semantic" ]; then  # (worlds written befor
   # --overwrite replaces an earlier world whole (and refuses a folder holding anything synth did not write)
   "$BIN" synth --overwrite --out "$DATA" --scenes "$SCENES" --samples-per-scene "$SAMPLES" --image-size 352x198 --seed 1
   touch "$stamp"
+else
+  stage 3 "the synthetic world in $DATA is already there ($SCENES scenes x $SAMPLES key frames)" "nothing to do"
 fi
 "$BIN" data check --dataroot "$DATA" --version v1.0-synth
 
