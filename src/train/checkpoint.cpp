@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/strings.h"
 #include "data/json.h"
+#include "train/atomic_file.h"
 #include "train/evaluator.h"
 
 namespace sw {
@@ -202,6 +203,18 @@ void publish_alias(const fs::path& target, const fs::path& alias, bool symbolic)
   fsync_path(alias.parent_path().string(), true);
 }
 
+
+std::string json_quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
 void write_text_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp." + std::to_string(::getpid());
   {
@@ -214,17 +227,6 @@ void write_text_atomically(const fs::path& path, const std::string& text) {
   fs::rename(tmp, path, ec);
   if (ec) SW_THROW(Error, "cannot move ", tmp.string(), " into place at ", path.string(), ": ", ec.message());
 }
-
-std::string json_quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
-}  // namespace
 
 void CheckpointManager::on_saved(int64_t epoch) {
   std::vector<int64_t> others;

@@ -21,6 +21,7 @@
 #include "eval/occ_metrics.h"
 #include "losses/loss_options.h"
 #include "models/sparse_world.h"
+#include "train/atomic_file.h"
 #include "train/checkpoint.h"
 #include "train/distributed.h"
 #include "train/evaluator.h"
@@ -135,17 +136,6 @@ class RunLogFile {
  private:
   spdlog::sink_ptr sink_;
 };
-
-/// Replace `path` by `text` through a temporary file, so an interrupted write leaves the old text.
-void write_file_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    SW_CHECK(static_cast<bool>(out.flush()), "cannot write ", tmp.string());
-  }
-  fs::rename(tmp, path);
-}
 
 }  // namespace
 
@@ -363,7 +353,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   broadcast_module(*collective, *model);
   spdlog::info("train: parameter hash {} (identical on every rank)", parameter_hash(*model));
   // the resolved config of the run, once the checkpoint and the backbone weights have loaded into the model
-  if (main_rank) write_file_atomically(work / "config.yaml", to_yaml(cfg));
+  if (main_rank) write_text_atomically(work / "config.yaml", to_yaml(cfg));
 
   TrainResult result;
   result.global_step = global_step;
