@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -14,6 +13,7 @@
 #include "core/error.h"
 #include "data/sample.h"
 #include "losses/loss_options.h"
+#include "models/reference_names.h"
 #include "models/sparse_world.h"
 #include "train/checkpoint.h"
 #include "train/sparse_world_loss.h"
@@ -34,25 +34,6 @@ std::string reference_loss_name(const std::string& ours) {
   const std::string traj = "loss_traj_";
   if (ours.rfind(traj, 0) == 0 && ours != "loss_traj_extra") return ours + "s";
   return ours;
-}
-
-std::map<std::string, torch::Tensor> read_batch_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  SW_CHECK_DATA(f.good(), "cannot open batch file '", path, "'");
-  std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  torch::IValue v;
-  try {
-    v = torch::pickle_load(bytes);
-  } catch (const std::exception& e) {
-    SW_THROW(sw::DataError, "'", path, "' is not a torch.save'd dict of tensors: ", e.what());
-  }
-  SW_CHECK_DATA(v.isGenericDict(), "'", path, "' does not hold a {name: tensor} dict");
-  std::map<std::string, torch::Tensor> out;
-  for (const auto& kv : v.toGenericDict()) {
-    SW_CHECK_DATA(kv.key().isString() && kv.value().isTensor(), "'", path, "': every entry must be name -> tensor");
-    out[kv.key().toStringRef()] = kv.value().toTensor();
-  }
-  return out;
 }
 
 /// Checks `t` against an expected shape (-1 = any) and dtype; DataError naming the file and key otherwise.
@@ -86,7 +67,7 @@ int run(const LossArgs& a) {
     SW_THROW(sw::ConfigError, "--epoch must be in [1, ", c.train.epochs, "] (train.epochs), got ", a.epoch);
   const int64_t F = c.model.num_future_frames(), N = c.model.total_queries();
   const int64_t T = c.model.num_frames, V = 6;
-  auto m = read_batch_file(a.batch);
+  auto m = sw::read_tensor_dict_file(a.batch, "batch file", "a torch.save'd dict of tensors");
   const auto images = take(m, "images", {-1, T * V, 3, -1, -1}, torch::kFloat, a.batch);
   const int64_t B = images.size(0), H = images.size(3), W = images.size(4);
   sw::SampleBatch b;

@@ -55,16 +55,16 @@ std::vector<std::pair<std::string, torch::Tensor>> named_state(const torch::nn::
   return out;
 }
 
-std::map<std::string, torch::Tensor> read_reference_state_file(const std::string& path) {
+std::map<std::string, torch::Tensor> read_tensor_dict_file(const std::string& path, const std::string& kind,
+                                                           const std::string& expected) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) SW_THROW(DataError, "cannot open reference state file '", path, "'");
+  if (!f) SW_THROW(DataError, "cannot open ", kind, " '", path, "'");
   std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   torch::IValue v;
   try {
     v = torch::pickle_load(bytes);
   } catch (const std::exception& e) {
-    SW_THROW(DataError, "'", path, "' is not a converted reference state ",
-             "(see scripts/convert_reference_checkpoint.py): ", e.what());
+    SW_THROW(DataError, "'", path, "' is not ", expected, ": ", e.what());
   }
   if (!v.isGenericDict()) SW_THROW(DataError, "'", path, "' does not hold a {name: tensor} dict");
   std::map<std::string, torch::Tensor> out;
@@ -74,6 +74,11 @@ std::map<std::string, torch::Tensor> read_reference_state_file(const std::string
     out[kv.key().toStringRef()] = kv.value().toTensor();
   }
   return out;
+}
+
+std::map<std::string, torch::Tensor> read_reference_state_file(const std::string& path) {
+  return read_tensor_dict_file(path, "reference state file",
+                               "a converted reference state (see scripts/convert_reference_checkpoint.py)");
 }
 
 ImportReport import_reference_state(torch::nn::Module& module, const std::map<std::string, torch::Tensor>& state) {

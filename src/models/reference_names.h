@@ -38,6 +38,12 @@ struct ImportReport {
 /// serialisation) with torch::pickle_load. Throws DataError naming the file when it is missing or malformed.
 std::map<std::string, torch::Tensor> read_reference_state_file(const std::string& path);
 
+/// A torch.save'd {name: tensor} dict (zip serialisation) read with torch::pickle_load, for any such file: `kind`
+/// names it in errors ("cannot open <kind> '<path>'"), `expected` says what it should be ("'<path>' is not
+/// <expected>: <reason>"). Throws DataError naming the file when it is missing, not a pickle, or not name -> tensor.
+std::map<std::string, torch::Tensor> read_tensor_dict_file(const std::string& path, const std::string& kind,
+                                                           const std::string& expected);
+
 /// Copy a reference state dict (reference name -> tensor) into `module` under no_grad. Throws DataError
 /// on an unknown reference name or a shape mismatch (naming both shapes); dtypes are converted.
 /// `missing` lists our entries without a source (an error for the caller to judge).
