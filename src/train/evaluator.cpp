@@ -17,6 +17,7 @@
 #include "eval/metric_tables.h"
 #include "eval/occ_metrics.h"
 #include "eval/plan_eval.h"
+#include "eval/score_diagnostics.h"
 #include "eval/voxelize.h"
 #include "losses/nearest_neighbor.h"
 #include "models/point_coder.h"
@@ -46,6 +47,36 @@ Eigen::Matrix4d lidar2ego_of(const torch::Tensor& ego2lidar) {
   return m.inverse();
 }
 
+/// The score diagnostics of every horizon in the log: where the points land and what the voxelisation keeps.
+void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
+  for (const auto& [h, d] : diag) {
+    const auto& o = d.occupied();
+    const auto& f = d.free_space();
+    const double n = static_cast<double>(std::max<int64_t>(o.points + f.points, 1));
+    auto pc = [](int64_t a, int64_t b) { return b > 0 ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+    spdlog::info("eval: {} points: {:.1f} % land on GT-occupied voxels (kept {:.1f} %, max score p10/p50/p90 "
+                 "{:.2f}/{:.2f}/{:.2f}), {:.1f} % on free space (kept {:.1f} %, p50 {:.2f})",
+                 horizon_key(h), 100.0 * static_cast<double>(o.points) / n, pc(o.kept, o.points), o.quantile(0.1),
+                 o.quantile(0.5), o.quantile(0.9), 100.0 * static_cast<double>(f.points) / n, pc(f.kept, f.points),
+                 f.quantile(0.5));
+  }
+  const auto it = diag.find(0);
+  if (it == diag.end()) return;
+  std::string rows;
+  const auto& names = occ_class_names();
+  for (size_t k = 0; k < it->second.classes().size(); ++k) {
+    const auto& r = it->second.classes()[k];
+    if (r.points == 0) continue;
+    rows += fmt::format("{}{} {:.0f}/{:.2f}/{:.0f}/{:.0f}", rows.empty() ? "" : ", ", names[k],
+                        100.0 * static_cast<double>(r.points) / static_cast<double>(std::max<int64_t>(it->second.occupied().points, 1)),
+                        r.true_score_sum / static_cast<double>(r.points),
+                        100.0 * static_cast<double>(r.argmax_right) / static_cast<double>(r.points),
+                        100.0 * static_cast<double>(r.kept_right) / static_cast<double>(r.points));
+  }
+  spdlog::info("eval: 0s points on occupied voxels per GT class, share % / true-class score / right arg-max % / right "
+               "and kept %: {}", rows);
+}
+
 }  // namespace
 
 std::string eval_metric_unit(const std::string& key) {
@@ -54,6 +85,7 @@ std::string eval_metric_unit(const std::string& key) {
   if (starts("occupied_voxels/")) return "voxels per sample";
   if (key == "diagnostics/point_class/classes_present") return "count";
   if (key == "diagnostics/blank_cameras/score_change") return "probability";
+  if (const std::string u = score_diagnostics_unit(key); !u.empty()) return u;
   return "percent";  // mIoU, IoU, baselines, collision rates, the diagnostics' shares
 }
 
@@ -86,6 +118,8 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   const VoxelizeOptions vox = VoxelizeOptions::from_config(cfg.model, cfg.eval);
 
   ForecastOccEvaluator ev(cfg.eval.horizons), copy_baseline(cfg.eval.horizons);
+  std::map<int64_t, ScoreDiagnostics> score_diag;  // per horizon (eval/score_diagnostics.h)
+  for (auto h : cfg.eval.horizons) score_diag.emplace(h, ScoreDiagnostics(vox));
   std::map<int64_t, int64_t> pred_occupied;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
   std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json, for visualize)
@@ -112,6 +146,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     const auto cur_logits = out.layer_logits.back()[0].index_select(0, current_rows);
     const auto cur_points = out.layer_points.back()[0].index_select(0, current_rows);
     pred[0] = voxelize_occupancy(cur_logits, cur_points, vox).cpu();
+    if (score_diag.count(0)) score_diag.at(0).add(cur_logits, cur_points, s.occ[0]);
     {
       const OccPoints gt0 = occ_points(s.occ[0]);
       if (gt0.points.size(0) > 0) {
@@ -149,6 +184,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
         continue;
       const auto& f = out.forecasts[k - 1];
       pred[k] = voxelize_occupancy(f.logits[0], f.points[0], vox).cpu();
+      if (score_diag.count(k)) score_diag.at(k).add(f.logits[0], f.points[0], s.occ[k]);
     }
     for (auto h : cfg.eval.horizons) {
       auto gt = s.occ[h];
@@ -215,6 +251,8 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["diagnostics/point_class/balanced_accuracy"] = present > 0 ? recall_sum / static_cast<double>(present) : 0.0;
     sum.scalars["diagnostics/point_class/classes_present"] = static_cast<double>(present);
   }
+  for (const auto& [h, d] : score_diag)
+    for (const auto& [k, v] : d.scalars("diagnostics/scores/" + horizon_key(h) + "/")) sum.scalars[k] = v;
   sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change;
   sum.scalars["diagnostics/blank_cameras/voxel_change"] = image_voxel_change;
   sum.scalars["miou/avg"] = ev.average_miou();
@@ -296,6 +334,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
                100 * sum.scalars["diagnostics/point_class/balanced_accuracy"],
                sum.scalars["diagnostics/point_class/classes_present"] > 0
                    ? 100.0 / sum.scalars["diagnostics/point_class/classes_present"] : 0.0);
+  log_score_diagnostics(score_diag);
   return sum;
 }
 
