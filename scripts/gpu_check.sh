@@ -10,7 +10,7 @@
 #   deploy: scripts/deploy_check.sh (export on CUDA + CPU, Python torch.jit.load, ONNX, infer)
 #   ablate: synthetic world (as scripts/demo.sh) + scripts/ablate.sh --device cuda (SW_ABLATE_JOBS runs at once,
 #           default 4); resumable: a later call on the warm machine continues; metrics and logs copied to $OUT/ablate
-#   sweep:  the same world + scripts/sweep.sh SW_SWEEP (default scripts/sweeps/forecast.txt) for SW_SWEEP_SEEDS
+#   sweep:  the same world and backbone pretraining + scripts/sweep.sh SW_SWEEP (default scripts/sweeps/forecast.txt) for SW_SWEEP_SEEDS
 #           (default 17,2), SW_SWEEP_JOBS at once (default 6); resumable; table and metrics copied to $OUT/sweep
 #   profile: bench --mode train --profile (LibTorch's profiler), finetune, batch 2, SW_PROFILE_VARIANT (fast/bf16):
 #           per-kernel and per-operator tables in $OUT/profile_train
@@ -152,6 +152,13 @@ synth_world() {  # the demo's world (scripts/demo.sh) in data/synth
     "$B/sparseworld" synth --overwrite --out "$AD" --scenes 8 --samples-per-scene 40 --image-size 352x198 --seed 1 > "$OUT/synth.log" 2>&1
     echo "synth: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
   fi
+  BACKBONE="$ROOT/data/synth_backbone_seg.pt"  # the demo's backbone pretraining (scripts/demo.sh stage 4)
+  if [ ! -f "$BACKBONE" ]; then
+    t0=$(date +%s)
+    "$B/sparseworld" pretrain-backbone --config "$ROOT/configs/tiny.yaml" --set "data.dataroot=$AD" --out "$BACKBONE" \
+      > "$OUT/pretrain_backbone.log" 2>&1
+    echo "pretrain-backbone: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
+  fi
 }
 if has sweep && [ -x "$B/sparseworld" ]; then
   synth_world
@@ -159,7 +166,8 @@ if has sweep && [ -x "$B/sparseworld" ]; then
   t0=$(date +%s)
   OMP_NUM_THREADS=$(( $(nproc) / J > 0 ? $(nproc) / J : 1 )) SW_BIN="$B/sparseworld" timeout "$(( $(left) - 15 ))" \
     bash "$ROOT/scripts/sweep.sh" "$AD" "${SW_SWEEP:-$ROOT/scripts/sweeps/forecast.txt}" --device cuda --jobs "$J" \
-    --seeds "${SW_SWEEP_SEEDS:-17,2}" --out "$SWD" --set data.num_workers=2 > "$OUT/sweep.txt" 2>&1
+    --seeds "${SW_SWEEP_SEEDS:-17,2}" --out "$SWD" --set data.num_workers=2 \
+    --set "model.backbone.pretrained=$BACKBONE" > "$OUT/sweep.txt" 2>&1
   rc=$?
   pkill -TERM -f "$B/sparseworld (train|eval)" 2>/dev/null && sleep 3  # runs a deadline cut; resumable next call
   echo "sweep: rc=$rc, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
