@@ -105,10 +105,9 @@ if has loader && [ -x "$B/sparseworld" ]; then
       > "$OUT/synth_1600.log" 2>&1
     echo "synth 1600x900: rc=$?, $(( $(date +%s) - t0 )) s" | tee -a "$OUT/summary.txt"
   fi
-  # train-teams: the workers' OpenMP teams left at LibTorch's default (the behaviour before session 6), side by side;
-  # train-scalar: the scalar resize passes (the loader before session 8); train-refgt: the GT point sets of the tensor
-  # implementation (the loader before session 11); train-glibc: glibc's own malloc thresholds (SW_MALLOC_TUNING=default,
-  # the loader before session 12)
+  # the loader's baselines side by side: train-teams, the workers' OpenMP teams left at LibTorch's default;
+  # train-scalar, the scalar resize passes; train-refgt, the GT point sets of the tensor implementation;
+  # train-glibc, glibc's own malloc thresholds (SW_MALLOC_TUNING=default)
   for v in ${SW_LOADER_VARIANTS:-train train-glibc train-refgt train-teams train-scalar train test}; do
     if [ "$(left)" -lt 40 ]; then echo "bench loader $v: not run (deadline)" | tee -a "$OUT/summary.txt"; continue; fi
     extra=""; [ $v = test ] && extra="--test-transform"; [ $v = train-teams ] && extra="--worker-omp-teams"
