@@ -4,8 +4,10 @@ _base_: sparseworld_r50_704x256.yaml
 work_dir: work_dirs/tiny
 model:
   embed_dims: 64
-  num_query: 320              # current-frame queries x 32 points = 10,240 points: enough to cover the ~40k
-                              # ground voxels of a frame after closing (96 x 8 = 768 points could not: IoU <= 1.4 %)
+  num_query: 640              # current-frame queries x 32 points = 20,480 points: with perfect points they reach 77.0 %
+                              # IoU of a frame, 320 queries 40.6 % (`sparseworld ceiling`; docs/training.md, "The
+                              # ceiling of a config"); the evaluator keeps a point only within 3 m of its query's
+                              # centroid, so more queries cover more than more points per query
   num_fu_query: [16, 16, 16, 16, 8, 8]
   num_frames: 3
   num_groups: 2
@@ -34,11 +36,9 @@ data:
   source_size: [198, 352]
   input_size: [96, 256]
   augment:
-    resize_lim: [0.38, 0.55]  # the reference's absolute range, kept on purpose although it misses this size's test
-                              # scale 0.727 (up to 59 % zero fill): the relative range [0.63, 0.91] and a
-                              # full-height input both gave lower forecast averages on every seed tried (mIoU avg
-                              # 1.32 / 1.26 vs 1.82 over 3 / 2 seeds; docs/training.md, "Image scale")
-    resize_lim_mismatch_ok: true  # so train does not warn about it
+    resize_lim: [0.70, 0.76]  # around this size's test scale 0.727 (352 x 198 -> 256 x 96): the reference's absolute
+                              # range [0.38, 0.55] is for 1600 x 900 and left up to 59 % of the input zero-filled
+                              # here, at a scale the network is never evaluated at (docs/training.md, "Image scale")
     photometric: false        # the reference's jitter (channel swap p = 0.5, hue, saturation) is for real photographs;
                               # in the synthetic world colour is what tells the classes apart, and the jitter hid it:
                               # without it the current frame and the forecast average are better on both seeds tried

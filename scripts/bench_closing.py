@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Side-by-side timing of the voxelisation's morphological closing (model-spec 9): the reference's two
+"""Side-by-side timing of the voxelisation's morphological closing (docs/model.md §9): the reference's two
 max_pool3d calls on a (1, C, X, Y, Z) permute vs the separable in-place 1-D filters of
 src/eval/voxelize.cpp (close_and_restore), the same ATen kernels LibTorch runs. Checks both give equal tensors.
 

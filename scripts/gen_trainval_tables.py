@@ -3,7 +3,7 @@
 
 The records have the fields, field order, value kinds and JSON layout of the real v1.0 tables (Python
 json.dump(..., indent=2): two-space indentation, one array element per line, floats as repr()); the counts
-default to those of v1.0-trainval (data-eval-spec section 7):
+default to those of v1.0-trainval (docs/data-eval.md §7):
 
   scene 850, sample 34,149 (40-41 per scene), sample_data 2.57 M (12 key frames per sample + 65 sweeps between
   two key frames: cameras 12 Hz, LIDAR_TOP 20 Hz, radars ~13 Hz; the real table has 2.63 M),

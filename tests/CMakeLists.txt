@@ -35,6 +35,12 @@ foreach(area IN LISTS _areas)
   set_tests_properties(${t} PROPERTIES ENVIRONMENT "SW_BIN=$<TARGET_FILE:sparseworld>")
 endforeach()
 
+# The documentation check (scripts/check_docs.py: links, no history narrative, no citations of the external
+# specifications, documented commands and options exist) and its own test on planted repositories.
+add_test(NAME docs_check COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/check_docs.py" --root "${CMAKE_SOURCE_DIR}"
+         --bin $<TARGET_FILE:sparseworld>)
+add_test(NAME docs_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/docs/test_check_docs.py")
+
 # ---- libFuzzer targets (opt-in): the .npy/.npz reader and the JSON/table reader, built from their sources with
 # clang's -fsanitize=fuzzer,address,undefined and without LibTorch. Configure a separate build directory with
 #   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DSW_FUZZ=ON && ninja -C build-fuzz fuzz_npz fuzz_tables

@@ -1,4 +1,4 @@
-# Overlay: the paper's formulation instead of the authors' released code (model-spec section 13).
+# Overlay: the paper's formulation instead of the authors' released code (docs/model.md §13).
 # Use: --config configs/sparseworld_r50_704x256.yaml --config configs/variants/paper.yaml
 model:
   level_weight_pairing: paper

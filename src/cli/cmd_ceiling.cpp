@@ -47,7 +47,7 @@ int run(const CeilingArgs& a) {
   const sw::VoxelizeOptions vox = sw::VoxelizeOptions::from_config(cfg.model, cfg.eval);
   const int64_t R = cfg.model.num_refines.back();
   const std::vector<sw::CeilingPlacement> placements{sw::CeilingPlacement::kCover, sw::CeilingPlacement::kRandom};
-  // queries that output points at horizon h: the current ones plus those of every step up to h (model-spec 5.3)
+  // queries that output points at horizon h: the current ones plus those of every step up to h (docs/model.md §5.3)
   std::vector<int64_t> queries;
   for (auto h : cfg.eval.horizons) {
     int64_t q = cfg.model.num_query;

@@ -1,5 +1,5 @@
 // `sparseworld data check|inspect`: validate a nuScenes + Occ3D dataset folder, or print everything the
-// pipeline derives for one sample token as one JSON object (data-eval-spec §1.3, §2).
+// pipeline derives for one sample token as one JSON object (docs/data-eval.md §1.3, §2).
 #include <chrono>
 #include <filesystem>
 #include <iostream>

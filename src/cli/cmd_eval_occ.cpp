@@ -1,4 +1,4 @@
-// `sparseworld eval-occ`: score saved occupancy predictions against an Occ3D-nuScenes GT tree (data-eval-spec 5.2;
+// `sparseworld eval-occ`: score saved occupancy predictions against an Occ3D-nuScenes GT tree (docs/data-eval.md §5.2;
 // docs/evaluation.md): one folder of <token>.npz (member `semantics`), or the per-horizon layout of `eval
 // --save-predictions` and `infer` (predictions/<k>/<token>.npz), every horizon in one table.
 #include <algorithm>

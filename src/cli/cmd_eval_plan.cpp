@@ -1,5 +1,5 @@
 // `sparseworld eval-plan`: planning L2 / collision of predicted trajectories against GT waypoints and ST-P3
-// obstacle maps regenerated from the nuScenes tables (data-eval-spec 5.4; docs/evaluation.md).
+// obstacle maps regenerated from the nuScenes tables (docs/data-eval.md §5.4; docs/evaluation.md).
 #include <iostream>
 
 #include <spdlog/spdlog.h>

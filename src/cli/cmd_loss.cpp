@@ -27,7 +27,7 @@ struct LossArgs {
   int64_t epoch = 1;  ///< 1-based, as the trainer counts epochs
 };
 
-/// The reference implementation's name of one of our loss terms (model-spec 6.7): init.loss_pts -> init_loss_pts,
+/// The reference implementation's name of one of our loss terms (docs/model.md §6.7): init.loss_pts -> init_loss_pts,
 /// loss_traj_<k> -> loss_traj_<k>s; the decoder (d<l>.*) and forecast (fu<k>.*) names are the same.
 std::string reference_loss_name(const std::string& ours) {
   if (ours == "init.loss_pts") return "init_loss_pts";

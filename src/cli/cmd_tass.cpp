@@ -1,4 +1,4 @@
-// `sparseworld tass assign`: the TASS max-proportion assignment (model-spec 7.2) of a counts matrix.
+// `sparseworld tass assign`: the TASS max-proportion assignment (docs/model.md §7.2) of a counts matrix.
 // `sparseworld tass show --checkpoint C`: the statistics matrix of a checkpoint and its assignment.
 #include <iostream>
 
@@ -10,7 +10,7 @@
 
 namespace {
 
-sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (model-spec 7)",
+sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (docs/model.md §7)",
                        [](CLI::App& app) -> std::function<int()> {
                          app.require_subcommand(1);
                          auto* assign = app.add_subcommand(

@@ -23,10 +23,10 @@ struct Config {
   template <class V> void visit(V& v) {
     v.field("work_dir", work_dir, "run folder (log.txt, config.yaml, checkpoints)");
     v.field("seed", seed, "random seed", cfg::at_least(0));
-    v.section("model", model, "network (model-spec sections 2-5)");
-    v.section("data", data, "dataset and input pipeline (data-eval-spec sections 1-4)");
-    v.section("train", train, "optimisation, losses and scheduling (model-spec sections 6-8)");
-    v.section("eval", eval, "inference post-processing and metrics (model-spec 9, data-eval-spec 5)");
+    v.section("model", model, "network (docs/model.md §2-§5)");
+    v.section("data", data, "dataset and input pipeline (docs/data-eval.md §1-§4)");
+    v.section("train", train, "optimisation, losses and scheduling (docs/model.md §6-§8)");
+    v.section("eval", eval, "inference post-processing and metrics (docs/model.md §9, docs/data-eval.md §5)");
   }
 };
 

@@ -2,7 +2,7 @@
 //
 //   template <class V> void visit(V& v) {
 //     v.field("num_layers", num_layers, "decoder layers", cfg::between(1, 32));
-//     v.choice("pairing", pairing, {"reference", "paper"}, "level-weight pairing (spec 4.2 step 6)");
+//     v.choice("pairing", pairing, {"reference", "paper"}, "level-weight pairing (docs/model.md §4.2 step 6)");
 //     v.section("decoder", decoder, "Range-Adaptive Perception decoder");
 //   }
 //

@@ -1,4 +1,4 @@
-// Dataset and input-pipeline configuration (spec: ../shared/docs/data-eval-spec.md sections 1-4).
+// Dataset and input-pipeline configuration (docs/data-eval.md §1-§4).
 #pragma once
 #include <string>
 #include <vector>
@@ -8,7 +8,7 @@
 namespace sw {
 
 struct AugmentConfig {
-  std::vector<double> resize_lim = {0.38, 0.55};  ///< training scale r ~ U(lo, hi) (spec 3.2)
+  std::vector<double> resize_lim = {0.38, 0.55};  ///< training scale r ~ U(lo, hi) (docs/data-eval.md §3.2)
   bool rand_flip = true;                          ///< horizontal flip with p = 0.5 in training
   bool photometric = true;                        ///< brightness/contrast/saturation/hue/channel swap
   double brightness_delta = 32;                   ///< photometric: x += U(-d, d) (0..255 scale)
@@ -21,7 +21,8 @@ struct AugmentConfig {
     v.field("resize_lim", resize_lim, "training resize range [lo, hi] of the scale r", cfg::between(0.01, 10));
     v.field("rand_flip", rand_flip, "random horizontal flip (p = 0.5) in training");
     v.field("photometric", photometric,
-            "photometric jitter in training, an independent draw per image (spec 3.4; src/data/photometric.h)");
+            "photometric jitter in training, an independent draw per image (docs/data-eval.md §3.4; "
+            "src/data/photometric.h)");
     v.field("brightness_delta", brightness_delta, "photometric: brightness offset U(-d, d) on 0..255 values, p = 0.5",
             cfg::between(0, 255));
     v.field("contrast_range", contrast_range, "photometric: contrast factor U(lo, hi), p = 0.5", cfg::between(0, 10));
@@ -47,7 +48,7 @@ struct DataConfig {
   std::string occ_root;                     ///< Occ3D gts/ root; empty = <dataroot>/gts
   std::string train_split = "train";        ///< "train", "val", "mini_train", ... or a scene-list file
   std::string val_split = "val";
-  std::vector<int64_t> source_size = {900, 1600};  ///< nominal source image size (H, W) (spec 3.2)
+  std::vector<int64_t> source_size = {900, 1600};  ///< nominal source image size (H, W) (docs/data-eval.md §3.2)
   std::vector<int64_t> input_size = {256, 704};    ///< network input (H, W)
   AugmentConfig augment;
   std::string ego_state = "computed";       ///< "computed" from ego poses, or "table" (21 floats per token)
@@ -65,8 +66,8 @@ struct DataConfig {
     v.field("val_split", val_split, "validation scenes: official split name or a scene-list file");
     v.field("source_size", source_size, "nominal source image size [H, W] used by the augmentation", cfg::between(1, 100000));
     v.field("input_size", input_size, "network input size [H, W]", cfg::between(1, 100000));
-    v.section("augment", augment, "training-time image augmentation (spec 3)");
-    v.choice("ego_state", ego_state, {"computed", "table"}, "ego-state vector source (spec 1.3)");
+    v.section("augment", augment, "training-time image augmentation (docs/data-eval.md §3)");
+    v.choice("ego_state", ego_state, {"computed", "table"}, "ego-state vector source (docs/data-eval.md §1.2)");
     v.field("ego_state_table", ego_state_table, "token -> 21 floats table for ego_state = table");
     v.field("num_workers", num_workers, "loader worker threads", cfg::between(0, 256));
     v.field("prefetch", prefetch, "batches prepared ahead per worker", cfg::between(1, 64));

@@ -132,7 +132,7 @@ LoadedSample load_sample(const NuScenesTables& t, int32_t sample, const SampleLo
     // decode + Pillow resize/crop/flip of the kept region only (exact), then normalise into the batch slot
     ImageU8 img = load_augmented_image(path, s.aug);
     float* dst = s.images.data_ptr<float>() + static_cast<size_t>(i) * 3 * plane;
-    if (photometric) {  // spec 3.4: on 0..255 RGB floats, an independent draw per image, then normalised
+    if (photometric) {  // docs/data-eval.md §3.4: on 0..255 RGB floats, an independent draw per image, then normalised
       photometric_normalize_bgr(img.data.data(), plane, draw_photometric(o.augment, rng), kImageMeanRGB,
                                 kImageStdRGB, dst);
     } else {

@@ -1,5 +1,5 @@
 // The Occ3D-nuScenes temporal dataset: table index + split + per-sample loading of images, matrices, GT
-// (data-eval-spec §1-§4). Thread-safe for concurrent get() calls (all state is read-only after construction).
+// (docs/data-eval.md §1-§4). Thread-safe for concurrent get() calls (all state is read-only after construction).
 #pragma once
 #include <functional>
 #include <memory>

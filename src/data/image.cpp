@@ -1,4 +1,4 @@
-// Image pipeline (see image.h; data-eval-spec §3).
+// Image pipeline (see image.h; docs/data-eval.md §3).
 #include "data/image.h"
 
 #include <jpeglib.h>

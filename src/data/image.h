@@ -1,4 +1,4 @@
-// Image pipeline (data-eval-spec §3): JPEG decode, Pillow-exact antialiased BICUBIC resize, zero-filled crop,
+// Image pipeline (docs/data-eval.md §3): JPEG decode, Pillow-exact antialiased BICUBIC resize, zero-filled crop,
 // horizontal flip, the augmentation draw and its 4x4 image-augmentation (IDA) matrix, normalisation.
 #pragma once
 #include <torch/torch.h>
@@ -39,7 +39,7 @@ ImageU8 crop_zero_fill(const ImageU8& in, int x0, int y0, int w, int h);
 /// PIL transpose(FLIP_LEFT_RIGHT), in place.
 void flip_horizontal(ImageU8& img);
 
-/// One augmentation draw, shared by all images of a sample (spec §3.2).
+/// One augmentation draw, shared by all images of a sample (docs/data-eval.md §3.2).
 struct ImageAug {
   double resize = 1;            ///< nominal scale r (the IDA uses r, not resize_w / W)
   int resize_w = 0, resize_h = 0;  ///< (int(W r), int(H r)) with the nominal source size (H, W)
@@ -58,11 +58,11 @@ ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w);
 ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
                             std::mt19937_64& rng);
 
-/// How the training resize range relates to the test transform for one source/input size (spec §3.2): the test
-/// scale r_test = max(in_h / H, in_w / W) should lie inside [lo, hi], or the network is evaluated at a scale it
-/// never saw in training; a training scale below r_test leaves part of the input box outside the resized image
-/// (zero fill). The reference's range [0.38, 0.55] is for 1600 x 900 -> 704 x 256 (r_test = 0.44): a source of
-/// another size needs the same relative range, r_test * [0.38, 0.55] / 0.44.
+/// How the training resize range relates to the test transform for one source/input size (docs/data-eval.md §3.2):
+/// the test scale r_test = max(in_h / H, in_w / W) should lie inside [lo, hi], or the network is evaluated at a
+/// scale it never saw in training; a training scale below r_test leaves part of the input box outside the resized
+/// image (zero fill). The reference's range [0.38, 0.55] is for 1600 x 900 -> 704 x 256 (r_test = 0.44): a source
+/// of another size needs the same relative range, r_test * [0.38, 0.55] / 0.44.
 struct ResizeRangeCheck {
   double test_scale = 0;       ///< r_test
   bool test_scale_in_range = false;
@@ -95,7 +95,7 @@ ImageU8 load_augmented_image(const std::string& path, const ImageAug& aug);
 /// rows.height) of an image `full_h` rows high (full width); they must cover the rows the crop needs.
 ImageU8 augment_rows(const ImageU8& rows, int row_offset, int full_h, const ImageAug& aug);
 
-/// Normalisation constants (spec §3.5), per R, G, B.
+/// Normalisation constants (docs/data-eval.md §3.5), per R, G, B.
 inline constexpr float kImageMeanRGB[3] = {123.675f, 116.28f, 103.53f};
 inline constexpr float kImageStdRGB[3] = {58.395f, 57.12f, 57.375f};
 

@@ -1,4 +1,4 @@
-// A small, fast JSON reader for the nuScenes v1.0 tables (data-eval-spec §1.3, §7).
+// A small, fast JSON reader for the nuScenes v1.0 tables (docs/data-eval.md §1.3, §7).
 //
 // The trainval tables are large (sample_data.json and ego_pose.json hold ~2.6 M records each), so the main
 // entry point streams the elements of a top-level array one record at a time: the file is mapped read-only

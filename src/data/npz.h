@@ -1,4 +1,4 @@
-// NumPy .npy / .npz reading (and writing, for tests and tools) without Python (data-eval-spec §4, §7).
+// NumPy .npy / .npz reading (and writing, for tests and tools) without Python (docs/data-eval.md §4, §7).
 //
 // * ZIP: own parser of the end-of-central-directory record and central directory (ZIP64 extra fields
 //   accepted, as numpy writes members with force_zip64), members STORED (0) or DEFLATE (8, inflated raw with
@@ -51,7 +51,8 @@ constexpr int kOccX = 200, kOccY = 200, kOccZ = 16;
 constexpr int64_t kOccVoxels = int64_t(kOccX) * kOccY * kOccZ;
 constexpr uint8_t kOccFree = 17;
 
-/// An Occ3D-nuScenes labels.npz frame (spec §4). Each vector holds kOccVoxels values in [x][y][z] C order.
+/// An Occ3D-nuScenes labels.npz frame (docs/data-eval.md §4).
+/// Each vector holds kOccVoxels values in [x][y][z] C order.
 struct Occ3DLabels {
   std::vector<uint8_t> semantics;    ///< 0..16 classes, 17 free
   std::vector<uint8_t> mask_lidar;   ///< 0/1 (loaded, unused by the model)

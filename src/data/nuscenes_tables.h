@@ -1,10 +1,10 @@
-// The nuScenes v1.0 metadata tables, read natively from <dataroot>/<version>/*.json (data-eval-spec §1.3),
+// The nuScenes v1.0 metadata tables, read natively from <dataroot>/<version>/*.json (docs/data-eval.md §1.3),
 // resolved into integer-linked records.
 //
 // What is kept:
 // * scene, sample (with frame_idx from the scene's prev/next linked list), sensor, calibrated_sensor,
 //   category, instance, sample_annotation (with the sample.anns reverse index), log (optional file).
-// * sample_data: only KEY FRAMES (is_key_frame == true) — the pipeline reads no sweeps (spec §1.1) — with
+// * sample_data: only KEY FRAMES (is_key_frame == true) — the pipeline reads no sweeps (docs/data-eval.md §1.1) — with
 //   the reverse index sample.data[channel] of the devkit.
 // * ego_pose: only the poses referenced by the kept sample_data records.
 // All quaternions are stored normalised, as (w, x, y, z). Poses are in metres (global map frame).

@@ -56,7 +56,7 @@ bool all_free(const uint8_t* p) {
   return w == kFreeWord;
 }
 
-// The pieces of the stacked GT (model-spec §6.3) that the loader's implementation and the tensor reference share.
+// The pieces of the stacked GT (docs/model.md §6.3) that the loader's implementation and the tensor reference share.
 
 /// The order in which frames are written: t = 0, F, F-1, ..., 1 (a later write overwrites).
 std::vector<int64_t> stack_order(int64_t F) {

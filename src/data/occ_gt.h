@@ -1,4 +1,4 @@
-// Occupancy GT as point sets (data-eval-spec §2, §4; model-spec §6.3), on CPU tensors.
+// Occupancy GT as point sets (docs/data-eval.md §2, §4; docs/model.md §6.3), on CPU tensors.
 #pragma once
 #include <torch/torch.h>
 
@@ -23,7 +23,7 @@ OccPoints occ_points(const torch::Tensor& semantics);
 /// Extended grid of the stacked GT: x in [-80, 80), y in [-60, 60), z in [-3, 6.6), 0.4 m -> 400 x 300 x 24.
 constexpr int kStackX = 400, kStackY = 300, kStackZ = 24;
 
-/// Stacked multi-frame GT (`get_sparse_voxels_stack` + `temporal_reweight`, model-spec §6.3).
+/// Stacked multi-frame GT (`get_sparse_voxels_stack` + `temporal_reweight`, docs/model.md §6.3).
 /// occ: (F+1, 200, 200, 16) uint8, frame 0 = current, t = future frame t in its own ego frame.
 /// fut2cur: (F, 4, 4) float32, T_{t->0} for t = 1..F.
 /// Frames are written in the order t = 0, F, F-1, ..., 1 (a later write overwrites: label priority

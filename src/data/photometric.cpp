@@ -1,4 +1,4 @@
-// Photometric jitter (see photometric.h; data-eval-spec §3.4).
+// Photometric jitter (see photometric.h; docs/data-eval.md §3.4).
 #include "data/photometric.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Photometric jitter of the training images (data-eval-spec §3.4; the reference's GpuPhotoMetricDistortion,
+// Photometric jitter of the training images (docs/data-eval.md §3.4; the reference's GpuPhotoMetricDistortion,
 // mmdet PhotoMetricDistortion semantics): on float RGB values in 0..255, never clipped, each of the T*6 images
 // of a sample with its OWN draw (the spec: "applied to each of the 30 images independently"):
 //   brightness  p = .5: x += U(-brightness_delta, brightness_delta)

@@ -1,5 +1,5 @@
 // One loaded training/evaluation sample and a batch of them: the contract between the data pipeline and the
-// trainer/model (data-eval-spec §2-§4, model-spec §1).
+// trainer/model (docs/data-eval.md §2-§4, docs/model.md §1).
 //
 // Shapes (T = num_frames, V = 6 cameras, F = future frames, (H, W) = data.input_size, B = batch):
 //   images     (T*V, 3, H, W) float32  normalised RGB ((x - mean) / std), frame-major [c: 6 cams][c-1: 6 cams]...
@@ -49,7 +49,7 @@ struct SampleBatch {
 SampleBatch collate(const std::vector<LoadedSample>& samples);
 
 /// Fills b.gt_stacked / b.gt_frames from b.occ and b.fut2cur (stacked_gt with the temporal filter, occ_points per
-/// frame: model-spec 6.2-6.3). Needs b.occ; throws sw::Error naming what is missing otherwise. `reference`: with
+/// frame: docs/model.md §6.2-§6.3). Needs b.occ; throws sw::Error naming what is missing otherwise. `reference`: with
 /// the tensor implementation (occ_gt.h, sw::reference; same values, slower: benchmark baseline).
 void attach_gt_points(SampleBatch& b, bool reference = false);
 

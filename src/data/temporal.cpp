@@ -1,4 +1,4 @@
-// Temporal sample construction (see temporal.h; data-eval-spec §1.3 and §2).
+// Temporal sample construction (see temporal.h; docs/data-eval.md §1.3 and §2).
 #include "data/temporal.h"
 
 #include <algorithm>

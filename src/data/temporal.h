@@ -1,4 +1,4 @@
-// Temporal sample construction (data-eval-spec §1.3, §2; model-spec §1.2-1.5): which key frames become samples,
+// Temporal sample construction (docs/data-eval.md §1.3, §2; docs/model.md §1.2-§1.5): which key frames become samples,
 // the 5-frame x 6-camera image list with its projection matrices, future ego transforms, the ego future
 // trajectory, the 21-D ego-state vector and the planning boxes. Pure geometry on the table index: no images
 // or GT files are opened here. All matrices are computed in double (cast to float32 by the caller, last).
@@ -17,7 +17,8 @@
 
 namespace sw {
 
-/// Camera order of every frame (spec §1.2; it matters numerically: the sampler keeps the first valid camera).
+/// Camera order of every frame (docs/data-eval.md §1.2; it matters numerically: the sampler keeps the first valid
+/// camera).
 inline const std::array<const char*, 6> kCameraOrder = {"CAM_FRONT",     "CAM_FRONT_RIGHT", "CAM_FRONT_LEFT",
                                                         "CAM_BACK",      "CAM_BACK_LEFT",   "CAM_BACK_RIGHT"};
 constexpr int kNumCameras = 6;
@@ -28,7 +29,7 @@ struct TemporalOptions {
   int num_future = 6;  ///< F: future key frames (len(model.num_fu_query))
 };
 
-/// Current-frame sample indices of one scene under the reference rule (spec §2): every frame f with
+/// Current-frame sample indices of one scene under the reference rule (docs/data-eval.md §2): every frame f with
 /// f + 12 < n gives c = f + 5, i.e. c in [5, n-8] (n - 12 samples). For T > 5 or F > 6 the window widens to
 /// c in [max(5, T), n - 2 - max(6, F)] so that all history and future frames exist (frames 0 and n-1 unused).
 std::vector<int32_t> scene_sample_indices(const NuScenesTables& t, int32_t scene, const TemporalOptions& o);
@@ -48,7 +49,7 @@ struct CameraFrame {
   Eigen::Matrix4d sensor2ego;  ///< camera -> ego at the camera's capture time
   Eigen::Matrix4d ego2global;  ///< the camera sample_data's own ego pose
   /// Current ego frame -> homogeneous pixels (u*d, v*d, d, 1) of this image, before augmentation:
-  /// K4 · inv(ego2global_C · sensor2ego_C) · ego2global_L(current) (spec §1.3 "What the model really uses").
+  /// K4 · inv(ego2global_C · sensor2ego_C) · ego2global_L(current) (docs/data-eval.md §1.3, "Projection matrices").
   Eigen::Matrix4d ego2img;
 };
 
@@ -86,7 +87,7 @@ struct TemporalSample {
 TemporalSample build_temporal_sample(const NuScenesTables& t, int32_t sample, const TemporalOptions& o);
 
 /// The 21-D ego state of current frame c, computed from the LIDAR_TOP key-frame poses, in the AD-MLP key order
-/// a, cmd, v, x (alphabetical, spec §1.2):
+/// a, cmd, v, x (alphabetical, docs/data-eval.md §1.2):
 ///   [0:3]   a   = (v(c) - v(c-1)) / dt_c            acceleration, current LiDAR frame, m/s^2
 ///   [3:6]   cmd = one-hot [RIGHT, LEFT, STRAIGHT] from x of P_{c+6} (>= 2 m right, <= -2 m left; VAD rule)
 ///   [6:9]   v   = (P_c - P_{c-1}) / dt_c             velocity, current LiDAR frame, m/s

@@ -1,4 +1,4 @@
-// Per-key-frame cache of backbone features for streaming inference (model-spec 2 at test time): the ResNet + FPN
+// Per-key-frame cache of backbone features for streaming inference (docs/model.md §2 at test time): the ResNet + FPN
 // output of the V images of one key frame does not depend on which sample uses the frame as its current or a
 // previous frame (the test transform is deterministic and the projection matrices enter only after the
 // backbone), so each new sample computes only its newest frame and reuses the T-1 previous ones.

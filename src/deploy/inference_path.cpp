@@ -27,7 +27,7 @@ torch::Device parse_device(const std::string& name) {
 
 InferenceSettings inference_settings(SparseWorld& model, const Config& cfg) {
   InferenceSettings s;
-  // as evaluate_model(): stamps recomputed from the checkpoint's TASS matrix (spec 7.3)
+  // as evaluate_model(): stamps recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
   std::vector<int64_t> caps{cfg.model.num_query};
   for (auto k : cfg.model.num_fu_query) caps.push_back(k);
   TemporalScheduler sched(cfg.train.scheduling, caps);

@@ -1,6 +1,6 @@
 // The whole test-time inference path of SparseWorld as one function: backbone + decoder + all F SCF steps with
-// the temporal mask and the checkpoint's TASS stamps (model-spec 5.3, 7.3), then get_occ voxelisation of the
-// current frame and of every forecast step (model-spec 9) and the cumulative planned trajectory. It is what
+// the temporal mask and the checkpoint's TASS stamps (docs/model.md §5.3, §7.3), then get_occ voxelisation of the
+// current frame and of every forecast step (§9) and the cumulative planned trajectory. It is what
 // the evaluator computes (src/train/evaluator.cpp), packaged for `export` (traced into TorchScript) and
 // `infer` (streaming with a frame cache). Torch ops only, no host sync on the data path, so it is traceable.
 #pragma once
@@ -17,7 +17,8 @@ namespace sw {
 
 /// Fixed per checkpoint and config: what the evaluator uses at test time.
 struct InferenceSettings {
-  torch::Tensor stamps;        ///< (N,) int64 on the CPU: query stamps from the TASS matrix num_stamps_all (spec 7.3)
+  torch::Tensor stamps;        ///< (N,) int64 on the CPU: query stamps from the TASS matrix num_stamps_all
+                               ///< (docs/model.md §7.3)
   int64_t forecast_steps = 0;  ///< F = model.num_future_frames() (all steps at test time)
   bool temporal_mask = true;   ///< TS-MHSA temporal mask on (ANDed with model.temporal_mask inside the model)
   VoxelizeOptions vox;         ///< model.pc_range / voxel_size + eval.score_thr / ctr_dist_thr / spread_thr / padding
@@ -40,7 +41,7 @@ struct InferenceResult {
   /// stamp-0 queries), k >= 1 is SCF step k in the ego frame of future key frame c+k. (X, Y, Z) = (200, 200, 16).
   torch::Tensor occupancy;
   /// (B, F, 2) float32: cumulative planned waypoints sum_{j<=k} traj_j, metres, in the current LiDAR frame
-  /// (x right, y forward) like the planning GT (data-eval-spec 5.4).
+  /// (x right, y forward) like the planning GT (docs/data-eval.md §5.4).
   torch::Tensor trajectory;
 };
 

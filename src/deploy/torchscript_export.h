@@ -15,7 +15,7 @@
 // and, with ExportOptions::points_method, the same path without voxelisation:
 //   forward_points(images, ego2img, ego_state) -> (logits_0 (B, N_0, R, 17), points_0 (B, N_0, R, 3),
 //       logits_1, points_1, .., logits_F, points_F (B, M_k, R, .), trajectory (B, F, 2))
-//   points normalised w.r.t. pc_range in the ego frame of frame k (model-spec 9 input).
+//   points normalised w.r.t. pc_range in the ego frame of frame k (docs/model.md §9 input).
 // See input_contract_json() and docs/deploy.md for frames, order and normalisation. The JSON is stored as the
 // string attribute `contract_json` and as the extra file `extra/contract.json` of the archive; further
 // attributes: input_shapes (List[List[int]]), query_stamps (N,) int64, config_hash, config_yaml.

@@ -1,4 +1,4 @@
-// eval-occ: predictions folder vs Occ3D GT tree (data-eval-spec 4, 5.2).
+// eval-occ: predictions folder vs Occ3D GT tree (docs/data-eval.md §4, §5.2).
 #include "eval/occ_dir_eval.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Dataset-level occupancy confusion and IoU (data-eval-spec 5.2).
+// Dataset-level occupancy confusion and IoU (docs/data-eval.md §5.2).
 #include "eval/occ_metrics.h"
 
 #include <cmath>

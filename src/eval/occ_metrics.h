@@ -1,4 +1,4 @@
-// Occupancy metrics (data-eval-spec 5.2, `Metric_mIoU_Temporal`): a dataset-level 18x18 confusion matrix
+// Occupancy metrics (docs/data-eval.md §5.2, `Metric_mIoU_Temporal`): a dataset-level 18x18 confusion matrix
 // hist[gt, pred] accumulated over samples, per-class IoU, mIoU over the 17 semantic classes 0..16 (free
 // excluded, classes with an empty union dropped as NaN) and the geometric IoU (occupied vs free), for the
 // current frame and for each forecast horizon.

@@ -1,4 +1,4 @@
-// eval-plan: GT waypoints + ST-P3 obstacle maps from the nuScenes tables (data-eval-spec 5.4).
+// eval-plan: GT waypoints + ST-P3 obstacle maps from the nuScenes tables (docs/data-eval.md §5.4).
 #include "eval/plan_eval.h"
 
 #include <cmath>

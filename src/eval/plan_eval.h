@@ -1,4 +1,4 @@
-// Planning evaluation from the nuScenes tables (the `eval-plan` command, data-eval-spec 5.4): GT waypoints and
+// Planning evaluation from the nuScenes tables (the `eval-plan` command, docs/data-eval.md §5.4): GT waypoints and
 // ST-P3 obstacle maps regenerated natively, predictions read from a JSON file, scored with PlanningEvaluator.
 //
 // Obstacle maps, following ST-P3 `FuturePredictionDataset.get_birds_eye_view_label`:

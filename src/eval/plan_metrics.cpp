@@ -1,4 +1,4 @@
-// Planning L2 / collision (data-eval-spec 5.4), replicating AD-MLP/deps/stp3/stp3/planning_metrics.py
+// Planning L2 / collision (docs/data-eval.md §5.4), replicating AD-MLP/deps/stp3/stp3/planning_metrics.py
 // `PlanningMetric` (and, with admlp_variant, AD-MLP pytorch/admlp/stp3 `PlanningMetric_3`). Float32 where the
 // reference computes in float32 (torch tensors), float64 where it goes through numpy.
 #include "eval/plan_metrics.h"

@@ -1,4 +1,4 @@
-// Planning metrics (data-eval-spec 5.4): L2 and collision rate at 1/2/3 s of the ego trajectory against
+// Planning metrics (docs/data-eval.md §5.4): L2 and collision rate at 1/2/3 s of the ego trajectory against
 // ST-P3 BEV obstacle maps, as AD-MLP/deps/stp3 `PlanningMetric` (UniAD style) computes them, optionally with
 // AD-MLP's `PlanningMetric_3` differences, and reported under two protocols:
 //   * ST-P3 / AD-MLP / VAD ("stp3"): the value for T is the mean over the first n = 2T steps;
@@ -51,7 +51,7 @@ torch::Tensor rasterize_obstacles(const std::vector<BevBox>& boxes);
 
 struct PlanningOptions {
   /// AD-MLP `PlanningMetric_3`: a prediction slice with max|p| < 0.1 m is set to 0, the lateral axis reaches
-  /// the raster mirrored (col from +x instead of -x), and obj_col is always 0 [DEPARTS, spec 8 item 5].
+  /// the raster mirrored (col from +x instead of -x), and obj_col is always 0 [DEPARTS, docs/data-eval.md §8.5].
   bool admlp_variant = false;
   std::vector<int64_t> horizons_s = {1, 2, 3};  ///< T in seconds; n = 2T steps of 0.5 s
 };

@@ -1,4 +1,4 @@
-// get_occ (model-spec 9, data-eval-spec 5.3). Follows the reference op by op so that results match bit for
+// get_occ (docs/model.md §9, docs/data-eval.md §5.3). Follows the reference op by op so that results match bit for
 // bit where the same float32 ops are used (e.g. 0.1 / rho is computed as reciprocal(rho) * 0.1 like Python's
 // scalar / tensor, and the voxel index uses floor division, not floor(a / b)).
 #include "eval/voxelize.h"

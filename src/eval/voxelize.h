@@ -1,5 +1,5 @@
-// Query points + class logits of one sample -> 200x200x16 semantic occupancy grid (model-spec 9,
-// data-eval-spec 5.3, the reference's `OPUSHead.get_occ`). One function shared by evaluation, inference and
+// Query points + class logits of one sample -> 200x200x16 semantic occupancy grid (docs/model.md §9,
+// docs/data-eval.md §5.3, the reference's `OPUSHead.get_occ`). One function shared by evaluation, inference and
 // export. voxelize_occupancy() runs on the device of its inputs: on CUDA with the kernels enabled it is the
 // fused kernels of ops/voxelize_kernel.cu (ops::voxelize_cuda), else the ATen ops below (the reference, also
 // what the traced export records); neither needs a host sync.

@@ -1,4 +1,4 @@
-// Sigmoid focal loss (model-spec 6.1).
+// Sigmoid focal loss (docs/model.md §6.1).
 #include "losses/focal_loss.h"
 
 #include "core/error.h"

@@ -1,4 +1,4 @@
-// Sigmoid focal loss and its per-point weights (model-spec 6.1, "Classification loss").
+// Sigmoid focal loss and its per-point weights (docs/model.md §6.1, "Classification loss").
 #pragma once
 #include <torch/torch.h>
 
@@ -16,7 +16,7 @@ torch::Tensor sigmoid_focal_loss_elementwise(const torch::Tensor& logits, const 
                                              double alpha);
 
 /// Focal-loss weights omega[i,c] = cls_weights[c] * (1 + ||y_xy|| / dist_norm) * clamp(1/||x - y||, prox_min,
-/// prox_max) * mask[i], with y = the matched GT point of prediction x (model-spec 6.1). cls_weights is
+/// prox_max) * mask[i], with y = the matched GT point of prediction x (docs/model.md §6.1). cls_weights is
 /// indexed by the logit column c, not by the target class (inherited from OPUS).
 /// pred_points, matched_gt: (N, 3) metres; mask: (N,) bool/float or undefined (= 1). Returns (N, C) float32,
 /// C = opts.cls_weights.size(); no gradient.

@@ -1,4 +1,4 @@
-// Forecast validity mask (model-spec 5.3).
+// Forecast validity mask (docs/model.md §5.3).
 #include "losses/forecast_mask.h"
 
 #include "core/error.h"

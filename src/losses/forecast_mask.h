@@ -1,4 +1,4 @@
-// Forecast validity mask m_i (model-spec 5.3 "Training-only extras", used by the losses of 6.5).
+// Forecast validity mask m_i (docs/model.md §5.3 "Training-only extras", used by the losses of §6.5).
 #pragma once
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// Options of the occupancy point-set losses (model-spec 6.1), with the reference defaults.
+// Options of the occupancy point-set losses (docs/model.md §6.1), with the reference defaults.
 // Kept free of the config headers (losses sit below train in the library graph); loss_options_from() fills
 // them from `train.loss` (sw::LossConfig) by field name.
 #pragma once

@@ -1,4 +1,4 @@
-// Exact 1-NN matching (model-spec 6.1). See nearest_neighbor.h for the semantics shared by both paths.
+// Exact 1-NN matching (docs/model.md §6.1). See nearest_neighbor.h for the semantics shared by both paths.
 #include "losses/nearest_neighbor.h"
 
 #include "ops/cuda_ops.h"

@@ -1,4 +1,4 @@
-// Exact 1-nearest-neighbour matching between point sets (model-spec 6.1), the matching behind the
+// Exact 1-nearest-neighbour matching between point sets (docs/model.md §6.1), the matching behind the
 // Chamfer/point loss, the focal-loss targets and the TASS statistics.
 //
 // Semantics (those of the reference's mmcv brute-force KNN kernel, k = 1):

@@ -1,4 +1,4 @@
-// Occupancy point-set losses (model-spec 6.1).
+// Occupancy point-set losses (docs/model.md §6.1).
 #include "losses/point_set_loss.h"
 
 #include <limits>

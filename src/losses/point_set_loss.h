@@ -1,4 +1,4 @@
-// Occupancy point-set losses (model-spec 6.1, 6.2, 6.5): the bidirectional point ("Chamfer") loss and the
+// Occupancy point-set losses (docs/model.md §6.1, §6.2, §6.5): the bidirectional point ("Chamfer") loss and the
 // sigmoid focal loss of predicted points against the voxel-centre GT points of their sample.
 //
 // Matching is per sample; averaging is over the batch: every per-point term of every sample is
@@ -19,7 +19,7 @@ struct PointSetSample {
   torch::Tensor pred_logits;  ///< (Np, C) float, differentiable; undefined = point loss only (init points)
   torch::Tensor gt_points;    ///< (Ng, 3) float, voxel centres
   torch::Tensor gt_labels;    ///< (Ng,) int64, Occ3D class 0..16
-  torch::Tensor pred_mask;    ///< (Np,) bool/float m_i (forecast validity, spec 5.3); undefined = all ones
+  torch::Tensor pred_mask;    ///< (Np,) bool/float m_i (forecast validity, docs/model.md §5.3); undefined = all ones
 };
 
 struct PointSetLossResult {
@@ -37,7 +37,7 @@ torch::Tensor smooth_l1(const torch::Tensor& diff, double beta);
 torch::Tensor gt_point_weights(const torch::Tensor& gt_points, const torch::Tensor& matched_pred,
                                const torch::Tensor& gt_labels, const PointSetLossOptions& opts);
 
-/// The point loss (and focal loss where logits are given) of a batch (model-spec 6.1):
+/// The point loss (and focal loss where logits are given) of a batch (docs/model.md §6.1):
 ///   smooth_l1:  L_pts = w [ (1/(N_g+eps)) sum_j w_j sum_xyz SL1(y_j - x_sigma(j))
 ///                         + (1/(N_p+eps)) sum_i m_i sum_xyz SL1(x_i - y_pi(i)) ]
 ///   squared_l2 (paper): the same with ||.||^2 in place of sum_xyz SL1 and w_j = 1 [PAPER != CODE]; the

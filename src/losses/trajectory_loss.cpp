@@ -1,4 +1,4 @@
-// Planning loss (model-spec 6.6).
+// Planning loss (docs/model.md §6.6).
 #include "losses/trajectory_loss.h"
 
 #include "core/error.h"

@@ -1,4 +1,4 @@
-// Planning (trajectory) loss, model-spec 6.6.
+// Planning (trajectory) loss, docs/model.md §6.6.
 #pragma once
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// AdaMixer-style adaptive mixing (model-spec 4.3).
+// AdaMixer-style adaptive mixing (docs/model.md §4.3).
 #pragma once
 #include <torch/torch.h>
 
@@ -6,7 +6,8 @@ namespace sw {
 
 class AdaptiveMixingImpl : public torch::nn::Module {
  public:
-  /// parameter_generator: Linear(D -> G*(C*C + P_in*P_out)), weight 0 (spec 8.1); out_proj Linear(G*P_out*C -> D).
+  /// parameter_generator: Linear(D -> G*(C*C + P_in*P_out)), weight 0 (docs/model.md §8.1); out_proj
+  /// Linear(G*P_out*C -> D).
   AdaptiveMixingImpl(int64_t embed_dims, int64_t in_points, int64_t groups, int64_t out_points);
   /// sampled (B, N, G, P_in, C = D/G), x (B, N, D) -> x + mixed (B, N, D)
   torch::Tensor forward(const torch::Tensor& sampled, const torch::Tensor& x);

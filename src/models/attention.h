@@ -1,4 +1,4 @@
-// Multi-head attention with an additive float bias (model-spec 4.4, 5.2). Parameters are laid out exactly
+// Multi-head attention with an additive float bias (docs/model.md §4.4, §5.2). Parameters are laid out exactly
 // like torch.nn.MultiheadAttention (packed in_proj_weight [3D, D] with rows q | k | v, in_proj_bias [3D],
 // out_proj Linear) so that the reference's double wrapper `<owner>.attention.attn.*` maps 1:1.
 #pragma once

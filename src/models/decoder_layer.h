@@ -1,4 +1,4 @@
-// One Range-Adaptive Perception decoder layer (model-spec 4): PE, 4-D sampling, adaptive mixing,
+// One Range-Adaptive Perception decoder layer (docs/model.md §4): PE, 4-D sampling, adaptive mixing,
 // TS-MHSA, FFN (post-norm) and the occupancy head. Submodule names equal the reference's
 // `pts_bbox_head.transformer.decoder.decoder_layers.{l}.*`.
 #pragma once
@@ -14,7 +14,7 @@
 namespace sw {
 
 constexpr int64_t kNumClasses = 17;                 ///< Occ3D classes 0..16 predicted (17 = free never)
-constexpr double kClsBiasInit = -4.59511985013459;  ///< -log((1 - 0.01) / 0.01), spec 4.6
+constexpr double kClsBiasInit = -4.59511985013459;  ///< -log((1 - 0.01) / 0.01), docs/model.md §4.6
 
 /// A Sequential with a concrete forward, so it can be nested inside another Sequential.
 class NestedSequentialImpl : public torch::nn::SequentialImpl {
@@ -42,10 +42,10 @@ struct DecoderLayerOutput {
 
 class DecoderLayerImpl : public torch::nn::Module {
  public:
-  /// r_in / r_out: points per query in and out (spec 4: R_in = r_{l-1}, r_{-1} = 1).
+  /// r_in / r_out: points per query in and out (docs/model.md §4: R_in = r_{l-1}, r_{-1} = 1).
   DecoderLayerImpl(const ModelConfig& cfg, int64_t r_in, int64_t r_out, int64_t image_h, int64_t image_w);
 
-  /// points (B, N, r_in, 3) normalised (the caller detaches them, spec 4.7); x (B, N, D);
+  /// points (B, N, r_in, 3) normalised (the caller detaches them, docs/model.md §4.7); x (B, N, D);
   /// feats/ego2img as Sampling::forward; mask (N, N) temporal mask or undefined.
   DecoderLayerOutput forward(const torch::Tensor& points, torch::Tensor x, const std::vector<torch::Tensor>& feats,
                              const torch::Tensor& ego2img, const torch::Tensor& mask = {});
@@ -64,7 +64,8 @@ class DecoderLayerImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DecoderLayer);
 
-/// Linear(in -> D) - LayerNorm - ReLU - Linear(D -> D) - LayerNorm - ReLU (names .0 .1 .3 .4; spec 4.1, 5.1).
+/// Linear(in -> D) - LayerNorm - ReLU - Linear(D -> D) - LayerNorm - ReLU (names .0 .1 .3 .4;
+/// docs/model.md §4.1, §5.1).
 torch::nn::Sequential make_position_encoder(int64_t in, int64_t dims);
 
 }  // namespace sw

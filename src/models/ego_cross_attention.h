@@ -1,4 +1,4 @@
-// Spatial cross-attention of the ego query over the scene queries (CA_ego, model-spec 5.1-5.2).
+// Spatial cross-attention of the ego query over the scene queries (CA_ego, docs/model.md §5.1-§5.2).
 // Names: attention.attn.*, gen_tau, pos_embed (reference `ego_cross_attn.*`).
 #pragma once
 #include <torch/torch.h>
@@ -18,13 +18,13 @@ struct EgoCrossAttentionOptions {
   /// ablation: false = plain MHA (no distance bias; positional embeddings kept)
   TORCH_ARG(bool, spatial) = true;
   /// [compat] "reference": bias_h(j) = +softplus(gen_tau(K_j))_h * exp(-||p_e - c_j|| / 40);
-  /// "paper": bias_h(j) = -softplus(gen_tau(K_j))_h * ||p_e - c_j||^2 (tau kept positive, spec 13.3)
+  /// "paper": bias_h(j) = -softplus(gen_tau(K_j))_h * ||p_e - c_j||^2 (tau kept positive, docs/model.md §13 item 3)
   TORCH_ARG(std::string, bias) = "reference";
 };
 
 class EgoCrossAttentionImpl : public torch::nn::Module {
  public:
-  /// PyTorch default init everywhere (its init_weights is never called in the reference, spec 5.1).
+  /// PyTorch default init everywhere (its init_weights is never called in the reference, docs/model.md §5.1).
   explicit EgoCrossAttentionImpl(const EgoCrossAttentionOptions& o);
 
   /// query (B, 1, D) ego feature; query_point (3,) normalised (reference: (0.5, 0.5, 0.5) = (0, 0, 2.2) m);

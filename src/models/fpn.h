@@ -1,4 +1,4 @@
-// FPN neck (model-spec 2): mmdet `FPN`, lateral 1x1 conv (bias) per level, top-down nearest upsampling
+// FPN neck (docs/model.md §2): mmdet `FPN`, lateral 1x1 conv (bias) per level, top-down nearest upsampling
 // to the exact size of the finer map, 3x3 output conv (pad 1, bias); no extra levels, norm or activation.
 // Names equal the reference's after the `img_neck.` prefix: lateral_convs.{i}.conv, fpn_convs.{i}.conv.
 #pragma once

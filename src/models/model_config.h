@@ -1,4 +1,4 @@
-// Model configuration (spec: ../shared/docs/model-spec.md). Defaults = the paper's main configuration
+// Model configuration (docs/model.md). Defaults = the paper's main configuration
 // (the reference's sparseworld-traj-finetune.py). Switches marked [compat] select between the authors'
 // released code (default, needed to load their checkpoint) and the paper's formulation.
 #pragma once
@@ -20,8 +20,8 @@ struct BackboneConfig {
 
   template <class V> void visit(V& v) {
     v.field("depth", depth, "ResNet depth (18, 34, 50 or 101)", cfg::between(18, 152));
-    v.field("frozen_stages", frozen_stages, "stem + this many stages frozen (spec 2)", cfg::between(-1, 4));
-    v.field("norm_eval", norm_eval, "all BatchNorms use frozen running statistics (spec 2)");
+    v.field("frozen_stages", frozen_stages, "stem + this many stages frozen (docs/model.md §2)", cfg::between(-1, 4));
+    v.field("norm_eval", norm_eval, "all BatchNorms use frozen running statistics (docs/model.md §2)");
     v.field("with_cp", with_cp, "activation checkpointing per bottleneck (memory only)");
     v.field("fpn_channels", fpn_channels, "FPN output channels", cfg::between(8, 4096));
     v.field("channels_last", channels_last, "channels-last backbone (GPU speed; no numerical effect)");
@@ -37,7 +37,7 @@ struct BackboneConfig {
 };
 
 struct ModelConfig {
-  // geometry and sizes (spec 0)
+  // geometry and sizes (docs/model.md §0)
   int64_t embed_dims = 256;
   int64_t num_query = 720;                              ///< current-time queries N_0
   std::vector<int64_t> num_fu_query = {60, 60, 60, 60, 40, 40};  ///< queries per future frame
@@ -67,7 +67,7 @@ struct ModelConfig {
   bool spatial_cross_attn = true;   ///< ego cross-attention with distance bias; off: plain MHA
   std::string ego_state_input = "used";  ///< "used" (dagger) or "zeroed"
 
-  // reference-compatibility switches (spec 13) [compat]
+  // reference-compatibility switches (docs/model.md §13) [compat]
   std::string level_weight_pairing = "reference";  ///< reference: mis-paired g' = (t*G+g)/T; paper: (t, g)
   std::string distance_bias = "unsquared";         ///< TS-MHSA bias -tau*||ci-cj|| (reference) or squared
   std::string tau_constraint = "none";             ///< TS-MHSA tau: none (reference) or softplus
@@ -100,25 +100,29 @@ struct ModelConfig {
             "it unscaled (input normalisation for small models, docs/training.md)", cfg::positive());
     v.field("pc_range", pc_range, "perception range [xmin, ymin, zmin, xmax, ymax, zmax] (m)");
     v.field("voxel_size", voxel_size, "occupancy voxel size (m)", cfg::positive());
-    v.section("backbone", backbone, "ResNet + FPN image backbone (spec 2)");
-    v.field("adaptive_scaling", adaptive_scaling, "ablation: Adaptive Scaling of the query positions (spec 3.3)");
-    v.field("temporal_mask", temporal_mask, "ablation: temporal mask in decoder self-attention (spec 4.4)");
-    v.field("pe_4d", pe_4d, "ablation: 4-D position encoding in forecasting (spec 5.3)");
-    v.field("state_condition", state_condition, "ablation: ego-state conditioning of scene queries (spec 5.3)");
+    v.section("backbone", backbone, "ResNet + FPN image backbone (docs/model.md §2)");
+    v.field("adaptive_scaling", adaptive_scaling,
+            "ablation: Adaptive Scaling of the query positions (docs/model.md §3.3)");
+    v.field("temporal_mask", temporal_mask, "ablation: temporal mask in decoder self-attention (docs/model.md §4.4)");
+    v.field("pe_4d", pe_4d, "ablation: 4-D position encoding in forecasting (docs/model.md §5.3)");
+    v.field("state_condition", state_condition,
+            "ablation: ego-state conditioning of scene queries (docs/model.md §5.3)");
     v.field("spatial_cross_attn", spatial_cross_attn, "ablation: spatial (distance-biased) ego cross-attention");
     v.choice("ego_state_input", ego_state_input, {"used", "zeroed"}, "ablation: ego-state vector used or zeroed");
     v.choice("level_weight_pairing", level_weight_pairing, {"reference", "paper"},
-             "[compat] level weights of (t, g) taken from group (t*G+g)/T (reference) or g (spec 4.2)");
-    v.choice("distance_bias", distance_bias, {"unsquared", "squared"}, "[compat] TS-MHSA distance term (spec 4.4)");
+             "[compat] level weights of (t, g) taken from group (t*G+g)/T (reference) or g (docs/model.md §4.2)");
+    v.choice("distance_bias", distance_bias, {"unsquared", "squared"},
+             "[compat] TS-MHSA distance term (docs/model.md §4.4)");
     v.choice("tau_constraint", tau_constraint, {"none", "softplus"}, "[compat] sign constraint of TS-MHSA tau");
     v.choice("scaling_origin", scaling_origin, {"range_corner", "ego"},
              "[compat] Adaptive Scaling about the range corner (reference) or the ego (paper)");
     v.choice("ego_cross_bias", ego_cross_bias, {"reference", "paper"},
-             "[compat] ego cross-attention bias: +softplus(tau)exp(-d/40) or -tau*||p||^2 (spec 5.2)");
+             "[compat] ego cross-attention bias: +softplus(tau)exp(-d/40) or -tau*||p||^2 (docs/model.md §5.2)");
     v.field("ego_query_recurrence", ego_query_recurrence, "[compat] paper: ego query q^{t+1} from q^t");
-    v.choice("scf_time", scf_time, {"flag", "frame_time"}, "[compat] 4-D PE time channel (spec 5.3 step 3)");
+    v.choice("scf_time", scf_time, {"flag", "frame_time"}, "[compat] 4-D PE time channel (docs/model.md §5.3 step 3)");
     v.field("velocity_term", velocity_term, "[compat] velocity branch for moving classes in forecasting");
-    v.field("extra_plan_step", extra_plan_step, "[compat] extra planning step during the curriculum (spec 5.3)");
+    v.field("extra_plan_step", extra_plan_step,
+            "[compat] extra planning step during the curriculum (docs/model.md §5.3)");
   }
 
   void validate(const std::string& path) const {

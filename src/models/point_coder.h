@@ -1,4 +1,4 @@
-// Normalised <-> metric coordinates (model-spec 0): n(p) = (p - p_min) / (p_max - p_min) per axis, never
+// Normalised <-> metric coordinates (docs/model.md §0): n(p) = (p - p_min) / (p_max - p_min) per axis, never
 // clamped. `pc_range` = [xmin, ymin, zmin, xmax, ymax, zmax] in metres.
 #pragma once
 #include <torch/torch.h>

@@ -1,5 +1,5 @@
 // Name table between our SparseWorld state (parameters + buffers) and the reference checkpoint's
-// `state_dict` (../shared/docs/reference-state-dict.{md,tsv}). Our modules are registered under the
+// `state_dict` (docs/model.md, "Importing the authors' checkpoint"). Our modules are registered under the
 // reference's names, so the table is a handful of prefix rules:
 //   decoder_layers.*                      <-> pts_bbox_head.transformer.decoder.decoder_layers.*
 //   init_points.weight, num_stamps_all,

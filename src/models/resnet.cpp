@@ -12,7 +12,7 @@ nn::Conv2d conv(int64_t in, int64_t out, int64_t k, int64_t stride, int64_t pad)
   return nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(pad).bias(false));
 }
 
-// Activation checkpointing of one residual block (spec 2: `with_cp`, memory only): the forward runs
+// Activation checkpointing of one residual block (docs/model.md §2: `with_cp`, memory only): the forward runs
 // without building a graph; the backward recomputes the block with grad enabled and differentiates it.
 // The block is identified by a raw pointer (modules outlive their graphs). The block's parameters are
 // explicit inputs so that blocks whose input needs no gradient (after the frozen stages) still train.

@@ -1,4 +1,4 @@
-// ResNet image backbone (model-spec 2): mmdet `ResNet`, style 'pytorch' (stride on the 3x3 conv), plain
+// ResNet image backbone (docs/model.md §2): mmdet `ResNet`, style 'pytorch' (stride on the 3x3 conv), plain
 // 7x7 stem + max-pool, out_indices (0, 1, 2, 3) -> C2..C5. Submodule names equal the reference checkpoint's
 // names after the `img_backbone.` prefix (conv1, bn1, layer1.0.conv1, layer1.0.downsample.0, ...).
 #pragma once

@@ -30,7 +30,7 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
            "sampling: ego2img must be (B=", b, ", T*V=", t * nv, ", 4, 4), got ", ego2img.sizes());
   SW_CHECK(static_cast<int64_t>(feats.size()) == l, "sampling: expected ", l, " feature levels, got ", feats.size());
 
-  // centre and unbiased spread of the query's points, metres (spec 4.2); zero spread for one point
+  // centre and unbiased spread of the query's points, metres (docs/model.md §4.2); zero spread for one point
   const auto pm = denormalise_points(points, o_.pc_range());
   const auto centre = pm.mean(2, true);                                       // (B, N, 1, 3)
   const auto spread = r > 1 ? pm.std(2, /*unbiased=*/true, true) : torch::zeros_like(centre);
@@ -49,7 +49,7 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
   const auto v = (h.select(-1, 1) / zc) / static_cast<double>(o_.image_h());
   const auto valid = ((z > 1e-5) & (u > 0) & (u < 1) & (v > 0) & (v < 1)).view({b, t, nv, n, g, p});
 
-  // first valid view in camera order, view 0 when none is valid (spec 4.2 steps 3-4)
+  // first valid view in camera order, view 0 when none is valid (docs/model.md §4.2 steps 3-4)
   auto order = torch::arange(nv, 0, -1, valid.options().dtype(torch::kLong)).view({1, 1, nv, 1, 1, 1});
   auto score = valid.to(torch::kLong) * order;
   auto chosen = std::get<1>(score.max(2, true));                         // (B, T, 1, N, G, P)
@@ -63,7 +63,7 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
                  .permute({0, 1, 3, 2, 4, 5})                     // (B, T, G, N, P, 3)
                  .reshape({b * t * g, n, p, 3});
 
-  // level weights in kernel order (spec 4.2 step 6)
+  // level weights in kernel order (docs/model.md §4.2 step 6)
   torch::Tensor w;
   if (o_.level_weight_pairing() == "reference") {
     // flattened b*G*T + g*T + t and paired by flat index with the locations' b*T*G + t*G + g [QUIRK]

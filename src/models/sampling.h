@@ -1,4 +1,4 @@
-// 4-D multi-frame sampling of the decoder ("OPUSSampling", model-spec 4.2 + 12).
+// 4-D multi-frame sampling of the decoder ("OPUSSampling", docs/model.md §4.2 + §12).
 #pragma once
 #include <torch/torch.h>
 
@@ -17,7 +17,7 @@ struct SamplingOptions {
   TORCH_ARG(int64_t, image_h) = 256;    ///< network input height (pixels), normalises v
   TORCH_ARG(int64_t, image_w) = 704;    ///< network input width (pixels), normalises u
   TORCH_ARG(std::vector<double>, pc_range) = std::vector<double>{-40, -40, -1, 40, 40, 5.4};
-  /// [compat] "reference": level weights of (t, g) come from group floor((t*G+g)/T) (spec 4.2 step 6);
+  /// [compat] "reference": level weights of (t, g) come from group floor((t*G+g)/T) (docs/model.md §4.2 step 6);
   /// "paper": from group g.
   TORCH_ARG(std::string, level_weight_pairing) = "reference";
 };
@@ -31,7 +31,7 @@ struct SamplingGeometry {
 
 class SamplingImpl : public torch::nn::Module {
  public:
-  /// sampling_offset: weight 0, bias U(-0.5, 0.5); scale_weights: PyTorch default (spec 8.1).
+  /// sampling_offset: weight 0, bias U(-0.5, 0.5); scale_weights: PyTorch default (docs/model.md §8.1).
   explicit SamplingImpl(const SamplingOptions& o);
 
   /// points  (B, N, R, 3) normalised, current ego frame (detached by the caller)

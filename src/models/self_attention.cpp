@@ -35,7 +35,7 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& points, const torc
                                          const torch::Tensor& mask) {
   torch::Tensor dist;
   {
-    torch::NoGradGuard ng;  // the distance term carries no gradient (spec 4.7)
+    torch::NoGradGuard ng;  // the distance term carries no gradient (docs/model.md §4.7)
     const auto c = denormalise_points(points, pc_range_).mean(2);  // (B, N, 3) metres
     dist = (c.unsqueeze(2) - c.unsqueeze(1)).norm(2, -1);           // (B, N, N), plain Euclidean
     if (squared_) dist = dist * dist;

@@ -1,4 +1,4 @@
-// TS-MHSA: decoder self-attention with distance bias and temporal mask (model-spec 4.4).
+// TS-MHSA: decoder self-attention with distance bias and temporal mask (docs/model.md §4.4).
 #pragma once
 #include <torch/torch.h>
 
@@ -9,13 +9,14 @@
 
 namespace sw {
 
-/// Temporal mask M (spec 4.4): stamps (N,) int64 -> (N, N) float32, M_ij = -1e5 if stamp(j) > stamp(i), else 0.
+/// Temporal mask M (docs/model.md §4.4): stamps (N,) int64 -> (N, N) float32, M_ij = -1e5 if stamp(j) > stamp(i),
+/// else 0.
 torch::Tensor build_temporal_mask(const torch::Tensor& stamps);
 
 class SelfAttentionImpl : public torch::nn::Module {
  public:
   /// distance_bias: "unsquared" (reference) | "squared" (paper); tau_constraint: "none" (reference) |
-  /// "softplus". gen_tau init: weight 0, bias U(0, 2) (spec 8.1).
+  /// "softplus". gen_tau init: weight 0, bias U(0, 2) (docs/model.md §8.1).
   SelfAttentionImpl(int64_t embed_dims, int64_t num_heads, double dropout, std::vector<double> pc_range,
                     std::string distance_bias, std::string tau_constraint);
 

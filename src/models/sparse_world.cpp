@@ -45,7 +45,7 @@ SparseWorldImpl::SparseWorldImpl(const ModelConfig& cfg, int64_t image_h, int64_
   }
   init_points = register_module("init_points", nn::Embedding(n, 3));
   {
-    torch::NoGradGuard ng;  // spec 3.1: x ~ U(0, 1.1), y, z ~ U(0, 1)
+    torch::NoGradGuard ng;  // docs/model.md §3.1: x ~ U(0, 1.1), y, z ~ U(0, 1)
     init_points->weight.uniform_(0.0, 1.0);
     init_points->weight.select(1, 0).mul_(1.1);
   }
@@ -132,7 +132,7 @@ std::pair<torch::Tensor, torch::Tensor> SparseWorldImpl::initial_points(const to
   torch::Tensor gamma;
   if (cfg_.adaptive_scaling) {
     const auto raw = points_scale_branch->forward(ego_feat);          // (B, 1, 3)
-    gamma = 0.8 + (torch::tanh(raw) + 1.0) / 2.0 * (1.5 - 0.8);      // spec 3.3, in (0.8, 1.5)
+    gamma = 0.8 + (torch::tanh(raw) + 1.0) / 2.0 * (1.5 - 0.8);      // docs/model.md §3.3, in (0.8, 1.5)
   } else {
     gamma = torch::ones({b, 1, 3}, ego_feat.options());
   }

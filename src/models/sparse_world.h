@@ -1,6 +1,6 @@
-// The whole SparseWorld network (model-spec 2-5): ResNet + FPN, query initialisation with Adaptive
+// The whole SparseWorld network (docs/model.md §2-§5): ResNet + FPN, query initialisation with Adaptive
 // Scaling, the Range-Adaptive Perception decoder, State-Conditioned Forecasting and planning.
-// Inference voxelisation (spec 9) lives in src/eval; losses in src/losses; TASS scheduling in src/train.
+// Inference voxelisation (docs/model.md §9) lives in src/eval; losses in src/losses; TASS scheduling in src/train.
 //
 // Submodule / buffer names follow the reference checkpoint (see models/reference_names.h for the table).
 #pragma once
@@ -28,12 +28,13 @@ struct StampRows {
 struct SparseWorldInputs {
   torch::Tensor images;      ///< (B, T*V, 3, H, W) float32 normalised RGB, frame-major (index t*V + v, t = 0 current)
   torch::Tensor ego2img;     ///< (B, T*V, 4, 4) float32: current ego frame (m, homogeneous) -> pixels (u*d, v*d, d, 1)
-  torch::Tensor ego_state;   ///< (B, ego_state_dim) float32 (spec 1.3)
-  torch::Tensor stamps;      ///< (N,) int64 query timestamps 0..F from TASS (spec 7); stamp counts must match
-                             ///< num_query / num_fu_query. Required when forecast_steps > 0 or the mask is on.
+  torch::Tensor ego_state;   ///< (B, ego_state_dim) float32 (docs/model.md §1.3)
+  torch::Tensor stamps;      ///< (N,) int64 query timestamps 0..F from TASS (docs/model.md §7); stamp counts
+                             ///< must match num_query / num_fu_query. Required when forecast_steps > 0 or the
+                             ///< mask is on.
   bool temporal_mask = false;  ///< install the TS-MHSA temporal mask (finetuning/test); ANDed with cfg.temporal_mask
-  int64_t forecast_steps = 0;  ///< K SCF steps (0..F); 6 at test, curriculum in training (spec 8.4)
-  bool extra_plan_step = false;  ///< [QUIRK] one more planning step after the loop (spec 5.3); ANDed with
+  int64_t forecast_steps = 0;  ///< K SCF steps (0..F); 6 at test, curriculum in training (docs/model.md §8.4)
+  bool extra_plan_step = false;  ///< [QUIRK] one more planning step after the loop (docs/model.md §5.3); ANDed with
                                  ///< cfg.extra_plan_step and K < F
   const StampRows* stamp_rows = nullptr;  ///< optional, StampRows::make(stamps, ...): no host sync in forecasting
 };
@@ -71,7 +72,7 @@ class SparseWorldImpl : public torch::nn::Module {
   std::vector<torch::Tensor> extract_features(const torch::Tensor& images);
 
   /// ResNet + FPN on a flat image batch: images (N, 3, H, W) -> num_levels maps (N, D, H_l, W_l). For a
-  /// per-frame feature cache (spec 2, test time): run it on the newest frame's V images and assemble with
+  /// per-frame feature cache (docs/model.md §2, test time): run it on the newest frame's V images and assemble with
   /// to_kernel_layout.
   std::vector<torch::Tensor> image_levels(const torch::Tensor& images);
 
@@ -82,7 +83,7 @@ class SparseWorldImpl : public torch::nn::Module {
   /// Everything after the image backbone (features from extract_features, e.g. from a frame cache).
   SparseWorldOutput forward_head(const std::vector<torch::Tensor>& feats, const SparseWorldInputs& in);
 
-  /// P_0 and gamma from the ego feature (spec 3.1-3.3): returns {P_0 (B, N, 1, 3), gamma (B, 1, 3)}.
+  /// P_0 and gamma from the ego feature (docs/model.md §3.1-§3.3): returns {P_0 (B, N, 1, 3), gamma (B, 1, 3)}.
   std::pair<torch::Tensor, torch::Tensor> initial_points(const torch::Tensor& ego_feat);
 
   const ModelConfig& config() const { return cfg_; }
@@ -96,12 +97,12 @@ class SparseWorldImpl : public torch::nn::Module {
   EgoCrossAttention ego_cross_attn{nullptr};
   torch::nn::Sequential position_encoder{nullptr}, reg_branch{nullptr}, vel_branch{nullptr}, cls_branch{nullptr};
   torch::nn::Sequential traj_head{nullptr};
-  /// TASS statistics M (N, F+1) int64, initialised to ones (spec 7.1); updated by src/train.
+  /// TASS statistics M (N, F+1) int64, initialised to ones (docs/model.md §7.1); updated by src/train.
   torch::Tensor num_stamps_all;
   torch::Tensor pc_range, scene_size, voxel_size, voxel_num;  ///< constant buffers (reference checkpoint)
 
  private:
-  /// SCF loop (spec 5.3), in sparse_world_forecast.cpp.
+  /// SCF loop (docs/model.md §5.3), in sparse_world_forecast.cpp.
   void forecast(const SparseWorldInputs& in, SparseWorldOutput& out);
 
   ModelConfig cfg_;

@@ -1,4 +1,4 @@
-// State-Conditioned Forecasting and planning (model-spec 5.3): SparseWorldImpl::forecast.
+// State-Conditioned Forecasting and planning (docs/model.md §5.3): SparseWorldImpl::forecast.
 #include "core/error.h"
 #include "models/point_coder.h"
 #include "models/sparse_world.h"
@@ -37,7 +37,7 @@ void SparseWorldImpl::forecast(const SparseWorldInputs& in, SparseWorldOutput& o
   }
   SW_CHECK(static_cast<int64_t>(rows->cpu.size()) == f + 1 && rows->device.size() == rows->cpu.size(),
            "SparseWorld: stamp_rows has ", rows->cpu.size(), " stamps, the model forecasts ", f, " frames");
-  const std::vector<torch::Tensor>& idx = rows->cpu;  // idx[k] = queries with stamp k, ascending (spec 5.3)
+  const std::vector<torch::Tensor>& idx = rows->cpu;  // idx[k] = queries with stamp k, ascending (docs/model.md §5.3)
   const std::vector<torch::Tensor>& idx_dev = rows->device;
   // Either the configured schedule, or every query current (train.scheduling: none, "no temporal difference":
   // all N queries forecast every future frame and no query joins later).

@@ -23,7 +23,7 @@ struct LevelGradPtrs {
   float* data[kMaxLevels];
 };
 
-/// out (Bk, Q, C, P) = sum_l w * BIL_l (model-spec 12, 1-pixel border rule). out need not be zeroed.
+/// out (Bk, Q, C, P) = sum_l w * BIL_l (docs/model.md §12, 1-pixel border rule). out need not be zeroed.
 void msmv_sampling_forward(const LevelPtrs& feats, const float* loc, const float* weights, float* out, int bk,
                            int nv, int q, int p, int c, cudaStream_t stream);
 

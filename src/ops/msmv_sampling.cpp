@@ -23,7 +23,7 @@ torch::Tensor msmv_bilinear_level(const torch::Tensor& feat, const torch::Tensor
   const auto y = loc.select(3, 1) * static_cast<double>(h - 1);
   auto view = (loc.select(3, 2).detach() * static_cast<double>(nv - 1)).round().to(torch::kLong);
   view = view.clamp(0, nv - 1);
-  // 1-pixel border rule of the kernel (spec 12); NaN coordinates fail every comparison.
+  // 1-pixel border rule of the kernel (docs/model.md §12); NaN coordinates fail every comparison.
   const auto inside = (y > -1.0) & (y < static_cast<double>(h)) & (x > -1.0) & (x < static_cast<double>(w));
 
   // Integer taps from clamped copies (huge or NaN coordinates must not overflow the cast); the bilinear

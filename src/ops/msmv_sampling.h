@@ -1,4 +1,4 @@
-// Multi-scale multi-view bilinear sampling (model-spec 12): the ATen reference of the fused CUDA kernel
+// Multi-scale multi-view bilinear sampling (docs/model.md §12): the ATen reference of the fused CUDA kernel
 // `msmv_sampling` ("c2345" variant) inherited from SparseBEV/OPUS. Written with differentiable ATen ops,
 // so autograd returns the same gradients the kernel's backward computes: features, u/v locations and
 // level weights; none for the (discrete) view coordinate.
@@ -17,7 +17,7 @@ namespace sw::ops {
 /// 4-tap bilinear interpolation with corner-wise zero padding (taps outside the map read as 0).
 ///
 /// @param feats      L tensors, level l of shape (Bk, N_v, H_l, W_l, C), float32 or float64, channels-last
-///                   (Bk = B*T*G flattened b*T*G + t*G + g in the model, spec 11). Any contiguity.
+///                   (Bk = B*T*G flattened b*T*G + t*G + g in the model, docs/model.md §11). Any contiguity.
 /// @param locations  (Bk, Q, P, 3): (u, v, view / (N_v - 1)); u, v in [0, 1] for points inside the image
 ///                   (align_corners mapping x = u * (W_l - 1)).
 /// @param weights    (Bk, Q, P, L): level weights, paired with the location of the same flat index.

@@ -1,4 +1,4 @@
-// CUDA kernels of the multi-scale multi-view sampling (model-spec 12); reference: ops/msmv_sampling.h.
+// CUDA kernels of the multi-scale multi-view sampling (docs/model.md §12); reference: ops/msmv_sampling.h.
 #include <cuda_runtime.h>
 
 #include "ops/cuda_kernels.h"

@@ -1,4 +1,4 @@
-// Exact tiled 1-nearest-neighbour search (model-spec 6.1); reference: losses/nearest_neighbor.h.
+// Exact tiled 1-nearest-neighbour search (docs/model.md §6.1); reference: losses/nearest_neighbor.h.
 #include <cuda_runtime.h>
 
 #include "ops/cuda_kernels.h"

@@ -1,4 +1,4 @@
-// Fused get_occ voxelisation (model-spec 9, data-eval-spec 5.3); reference: eval/voxelize.h (the ATen path,
+// Fused get_occ voxelisation (docs/model.md §9, docs/data-eval.md §5.3); reference: eval/voxelize.h (the ATen path,
 // op by op). Three kernels per grid instead of a few dozen dense ATen passes:
 //   1. points: one block per query; sigmoid, spread suppression, decode, keep mask and voxel index per point,
 //      then a per-class max scattered into the zeroed (X, Y, Z, C) volume with integer atomicMax (the scores

@@ -1,5 +1,5 @@
 // Small fixed-size geometry for the synthetic world (no torch, no Eigen: the renderer's inner loops use it).
-// Frames follow data-eval-spec.md (header): ego x forward, y left, z up; camera x right, y down, z forward;
+// Frames follow docs/data-eval.md (conventions): ego x forward, y left, z up; camera x right, y down, z forward;
 // quaternions are (w, x, y, z); matrices act on column vectors.
 #pragma once
 #include <array>

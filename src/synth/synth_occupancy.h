@@ -1,4 +1,4 @@
-// Occ3D-nuScenes ground truth of the synthetic world (data-eval-spec.md §4): semantics by voxelising the primitives
+// Occ3D-nuScenes ground truth of the synthetic world (docs/data-eval.md §4): semantics by voxelising the primitives
 // in the key frame's own ego frame, mask_camera by depth tests against the rendered camera depth, mask_lidar by
 // traversing the voxels of every lidar return.
 #pragma once

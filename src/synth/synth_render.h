@@ -9,7 +9,7 @@
 
 namespace sw::synth {
 
-/// Pinhole camera rigidly mounted on the ego vehicle (nuScenes conventions, data-eval-spec.md §1.3):
+/// Pinhole camera rigidly mounted on the ego vehicle (nuScenes conventions, docs/data-eval.md §1.3):
 /// `sensor2ego` maps camera coordinates (x right, y down, z forward) into the ego frame; `K` is the 3x3 intrinsic
 /// matrix of an undistorted image of width x height pixels. A pixel (u, v) covers [u, u+1) x [v, v+1); its ray goes
 /// through (u + 0.5, v + 0.5).
@@ -22,7 +22,7 @@ struct Camera {
   bool project(const Vec3& p_ego, double* u, double* v, double* depth) const;
 };
 
-/// The 6 nuScenes cameras in converter order (data-eval-spec.md §1.2): CAM_FRONT, CAM_FRONT_RIGHT, CAM_FRONT_LEFT,
+/// The 6 nuScenes cameras in converter order (docs/data-eval.md §1.2): CAM_FRONT, CAM_FRONT_RIGHT, CAM_FRONT_LEFT,
 /// CAM_BACK, CAM_BACK_LEFT, CAM_BACK_RIGHT; FRONT/side 70 degrees and BACK 110 degrees horizontal field of view,
 /// yaws 0, -55, +55, 180, +110, -110 degrees, mounted at ~1.5 m (positions from the real calibration).
 std::vector<Camera> make_camera_rig(int width, int height);

@@ -4,7 +4,7 @@
 // stops, accelerations and turns. Everything is a deterministic function of (seed, scene index).
 //
 // Frames: the world ("global") frame is flat, z up, ground at z = 0, metres. Class ids are the Occ3D ids of
-// data-eval-spec.md §4 (0..16, 17 = free).
+// docs/data-eval.md §4 (0..16, 17 = free).
 #pragma once
 #include <cstdint>
 #include <string>

@@ -93,7 +93,15 @@ double eval_metric_in_report_units(const std::string& key, double value) {
   return eval_metric_unit(key) == "percent" ? 100 * value : value;
 }
 
+void check_model_eval_config(const Config& cfg) {
+  if (cfg.eval.mask != "none")
+    SW_THROW(ConfigError, "config key 'eval.mask': '", cfg.eval.mask, "' is not applied by model evaluation, which "
+             "scores without a visibility mask (the paper's protocol); for masked scores save the predictions "
+             "(eval --save-predictions) and run eval-occ --mask ", cfg.eval.mask);
+}
+
 EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
+  check_model_eval_config(cfg);
   const std::string split = opts.split.empty() ? cfg.data.val_split : opts.split;
   const torch::Device device = model->parameters().front().device();
   auto tables = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
@@ -107,7 +115,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   for (auto h : cfg.eval.horizons)
     SW_CHECK(h <= F, "eval.horizons has offset ", h, " but the model forecasts only ", F, " frames");
 
-  // stamps at test time: recomputed from the checkpoint's TASS matrix (spec 7.3)
+  // stamps at test time: recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
   std::vector<int64_t> caps{cfg.model.num_query};
   for (auto k : cfg.model.num_fu_query) caps.push_back(k);
   TemporalScheduler sched(cfg.train.scheduling, caps);
@@ -272,7 +280,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
 
   if (!opts.out_dir.empty()) {
     fs::create_directories(opts.out_dir);
-    ReportInfo info{occ_protocol(cfg.eval.mask), split + " (" + std::to_string(n) + " samples)", config_hash(cfg),
+    ReportInfo info{occ_protocol("none"), split + " (" + std::to_string(n) + " samples)", config_hash(cfg),
                     opts.checkpoint_name};
     const auto baselines = occ_standard_baselines(ev, copy_baseline);
     std::ofstream(fs::path(opts.out_dir) / "forecast_table.md") << occ_table_markdown(ev, info, baselines);

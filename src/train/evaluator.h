@@ -1,7 +1,7 @@
 // Evaluation of a model on a split (the `eval` command and the trainer's evaluation hook): runs the model
 // with the test settings (all F forecast steps, temporal mask, stamps from the checkpoint's TASS matrix),
-// voxelises the current and forecast outputs (model-spec 9), scores them against each frame's own Occ3D grid
-// (data-eval-spec 5.2) next to trivial baselines, and scores the planned trajectories (5.4).
+// voxelises the current and forecast outputs (docs/model.md §9), scores them against each frame's own Occ3D grid
+// (docs/data-eval.md §5.2) next to trivial baselines, and scores the planned trajectories (§5.4).
 #pragma once
 #include <map>
 #include <string>
@@ -41,6 +41,11 @@ struct EvalSummary {
 std::string eval_metric_unit(const std::string& key);
 /// `value` of EvalSummary::scalars in the unit of eval_metric_unit(key) (x100 for "percent").
 double eval_metric_in_report_units(const std::string& key, double value);
+
+/// Throws ConfigError when `cfg` asks for what evaluate_model() does not do: a visibility mask (`eval.mask` other
+/// than none). evaluate_model() scores unmasked, the paper's protocol; masked scores come from `eval-occ --mask` on
+/// saved predictions (`eval --save-predictions`). The trainer calls it up front when it will evaluate.
+void check_model_eval_config(const Config& cfg);
 
 /// Evaluate `model` (already on its device, weights loaded) for `cfg`.
 EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts);

@@ -1,4 +1,4 @@
-// Learning-rate schedule of the reference (model-spec §8): mmcv CosineAnnealing updated per epoch, with a
+// Learning-rate schedule of the reference (docs/model.md §8): mmcv CosineAnnealing updated per epoch, with a
 // linear warm-up over the first iterations that starts at `warmup_ratio` of the scheduled rate.
 #pragma once
 #include <cstdint>

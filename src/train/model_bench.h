@@ -4,7 +4,7 @@
 // Inference = normalised images (B, T*V, 3, H, W) + ego2img + ego state -> the 7 semantic grids (current frame and
 // every forecast step, voxelised exactly as the evaluator does) and the planned trajectory, synchronised at the end.
 // "full" runs the backbone on all T*V images; "streaming" runs it on the newest frame's V images and reuses the
-// backbone features of the T-1 previous frames (the test-time cache of the reference, data-eval-spec 5.7).
+// backbone features of the T-1 previous frames (the test-time cache of the reference, docs/data-eval.md §5.7).
 // Weights are random (speed does not depend on them); the camera rig is a nuScenes-like ring of six cameras so
 // that the sampling points project into the images as in real data.
 //

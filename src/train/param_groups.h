@@ -1,5 +1,5 @@
 // Parameter groups with learning-rate and weight-decay multipliers, the trainer's version of mmcv's
-// `paramwise_cfg.custom_keys` (the reference uses none, model-spec §8; upstream OPUS used lr_mult 0.1 for
+// `paramwise_cfg.custom_keys` (the reference uses none, docs/model.md §8; upstream OPUS used lr_mult 0.1 for
 // `img_backbone`). Config: `train.lr_mult` / `train.decay_mult`, lists of "substring=factor".
 #pragma once
 #include <torch/nn/module.h>

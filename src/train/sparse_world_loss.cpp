@@ -151,7 +151,7 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
     current.push_back(&gt.frames[b][0]);
   }
 
-  // init points vs the filtered stacked GT (always, spec 6.2); they update M in both phases (7.1)
+  // init points vs the filtered stacked GT (always, docs/model.md §6.2); they update M in both phases (§7.1)
   {
     auto res = point_set_loss_global(make_sets(denormalize_points(out.init_points, r), {}, stacked), loss_opts, gn);
     L.terms["init.loss_pts"] = res.loss_pts;
@@ -182,7 +182,7 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
     }
   }
 
-  // forecasts (spec 6.5): step k vs the Occ3D grid of frame k, masked by the validity mask
+  // forecasts (docs/model.md §6.5): step k vs the Occ3D grid of frame k, masked by the validity mask
   const auto lidar2ego = torch::inverse(batch.ego2lidar.to(out.init_points.device()));
   const auto traj_gt = batch.traj.to(out.init_points.device());
   for (size_t k = 0; k < out.forecasts.size(); ++k) {
@@ -197,7 +197,7 @@ LossTerms sparse_world_loss(const SparseWorldOutput& out, const SampleBatch& bat
     L.terms["fu" + std::to_string(step) + ".loss_pts"] = res.loss_pts * phase.forecast_loss_weight;
   }
 
-  // planning (spec 6.6): steps 1..K' where the loop produced them, plus the extra curriculum step
+  // planning (docs/model.md §6.6): steps 1..K' where the loop produced them, plus the extra curriculum step
   const int64_t K = out.traj.size(1);
   const int64_t kt = std::min<int64_t>(phase.traj_steps, K);
   if (kt > 0) {

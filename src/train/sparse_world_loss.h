@@ -1,5 +1,5 @@
-// The training objective of SparseWorld (model-spec 6.2-6.7): which point sets are supervised against
-// which GT in each phase, the statistics update of TASS (7.1), and the per-term bookkeeping.
+// The training objective of SparseWorld (docs/model.md §6.2-§6.7): which point sets are supervised against
+// which GT in each phase, the statistics update of TASS (§7.1), and the per-term bookkeeping.
 //
 // Loss names (stable, logged as train/loss/<name>): init.loss_pts, d<l>.loss_cls, d<l>.loss_pts (decoder
 // layer l), fu<k>.loss_cls, fu<k>.loss_pts (forecast step k = 1..K), loss_traj_<k> (planning step k) and
@@ -45,7 +45,7 @@ void add_loss_terms(const std::vector<std::pair<std::string, torch::Tensor>>& te
 /// Normalised points (..., 3) -> metres with pc_range [xmin, ymin, zmin, xmax, ymax, zmax].
 torch::Tensor denormalize_points(const torch::Tensor& p, const std::vector<double>& pc_range);
 
-/// Data-parallel normalisation of the point-set losses. The per-point terms of spec 6.1 are divided by
+/// Data-parallel normalisation of the point-set losses. The per-point terms of docs/model.md §6.1 are divided by
 /// N_g / N_p, the point counts of the batch; with W processes of equal batches the per-rank counts are
 /// summed over ranks (all_reduce, a collective: every rank makes the same calls) so that every rank divides
 /// by the counts of the global batch, and the point-set terms are multiplied by W, so that the gradient
@@ -60,7 +60,7 @@ struct GlobalNormalizer {
 
 /// point_set_loss over the global batch (see GlobalNormalizer): the local counts are all-reduced and the
 /// difference is added as count-only samples (point_set_loss counts their points but they add no terms,
-/// spec 6.1 / losses/point_set_loss.h), then the terms are scaled by W. The result's per-sample matchings
+/// docs/model.md §6.1 / losses/point_set_loss.h), then the terms are scaled by W. The result's per-sample matchings
 /// cover `sets` only. Without an enabled normaliser this is point_set_loss(sets, opts).
 PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets, const PointSetLossOptions& opts,
                                          const GlobalNormalizer& norm);
@@ -69,9 +69,9 @@ PointSetLossResult point_set_loss_global(const std::vector<PointSetSample>& sets
 /// and what the phase asks for (temporal mask in finetuning, K forecast steps, the extra planning step).
 SparseWorldInputs train_step_inputs(const SampleBatch& batch, const torch::Tensor& stamps, const TrainPhase& phase);
 
-/// The matchings whose TASS statistics (spec 7.1) one step contributes, kept on the device until apply(). The
-/// trainer applies them once the step's update is queued: copying each to the host inside the loss made the host
-/// wait for the device once per sample and matched layer (14 times per pretraining step at batch 2).
+/// The matchings whose TASS statistics (docs/model.md §7.1) one step contributes, kept on the device until apply().
+/// The trainer applies them once the step's update is queued: copying each to the host inside the loss made the
+/// host wait for the device once per sample and matched layer (14 times per pretraining step at batch 2).
 struct TassMatches {
   std::vector<std::array<torch::Tensor, 3>> items;  ///< (pred_to_gt, gt_labels, gt_stamps) per sample and layer
   /// The matching of all N queries (query-major) of every sample of `r` against the batch's stacked GT.

@@ -1,4 +1,4 @@
-// Temporal-Aware Self-Scheduling (model-spec 7) and the training phase of an epoch (7.4, 8.4).
+// Temporal-Aware Self-Scheduling (docs/model.md §7) and the training phase of an epoch (§7.4, §8.4).
 #include "train/tass.h"
 
 #include <algorithm>

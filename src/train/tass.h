@@ -1,4 +1,4 @@
-// Temporal-Aware Self-Scheduling (TASS, model-spec 7) and the per-epoch training phase (7.4, 8.3, 8.4).
+// Temporal-Aware Self-Scheduling (TASS, docs/model.md §7) and the per-epoch training phase (§7.4, §8.3, §8.4).
 //
 // Every query gets a timestamp ("stamp") in 0..F: 0 = current frame, k = future frame k. TASS learns the
 // stamps from a statistics matrix M (N x (F+1), int64, initialised to ones): each training iteration, every
@@ -15,7 +15,7 @@
 
 namespace sw {
 
-/// Occ3D classes the reference calls "static": 0 others, 1 barrier, 11..16 (model-spec 0).
+/// Occ3D classes the reference calls "static": 0 others, 1 barrier, 11..16 (docs/model.md §0).
 bool is_static_class(int64_t label);
 /// Element-wise is_static_class of an int64 tensor (any shape, any device) -> bool tensor.
 torch::Tensor static_class_mask(const torch::Tensor& labels);
@@ -23,7 +23,7 @@ torch::Tensor static_class_mask(const torch::Tensor& labels);
 /// M at initialisation and after every reset: ones (num_queries, num_stamps) int64 on `device`.
 torch::Tensor tass_initial_counts(int64_t num_queries, int64_t num_stamps, torch::Device device = torch::kCPU);
 
-/// Accumulation rule (model-spec 7.1), in place: counts[q, :] += sum_r [static(labels[q, r])] * stamps[q, r, :].
+/// Accumulation rule (docs/model.md §7.1), in place: counts[q, :] += sum_r [static(labels[q, r])] * stamps[q, r, :].
 /// counts: (N, T) int64; matched_labels: (N, R) int64, the label of the nearest GT point of each of the R
 /// predicted points of query q; matched_stamps: (N, R, T) bool/integer 0/1, that GT point's stamp vector.
 /// One predicted point can increment several columns (a stacked voxel can carry several stamps).
@@ -31,11 +31,11 @@ void tass_accumulate(torch::Tensor& counts, const torch::Tensor& matched_labels,
 
 /// The same from the matching of one sample's flattened point set (query-major, R points per query):
 /// pred_to_gt (N*R,) int64 nearest-GT indices (PointSetLossResult::pred_to_gt), gt_labels (Ng,) int64,
-/// gt_stamps (Ng, T) stamp vectors of the filtered stacked GT (model-spec 6.3).
+/// gt_stamps (Ng, T) stamp vectors of the filtered stacked GT (docs/model.md §6.3).
 void tass_accumulate_matches(torch::Tensor& counts, const torch::Tensor& pred_to_gt, const torch::Tensor& gt_labels,
                              const torch::Tensor& gt_stamps);
 
-/// Max-proportion prioritised assignment (model-spec 7.2):
+/// Max-proportion prioritised assignment (docs/model.md §7.2):
 ///   F[q, t] = M[q, t] / sum_t M[q, t]  (float32, as the reference's int64 true division);
 ///   queries ordered by max_t F[q, t] descending; each takes its first-maximum column; when a bucket
 ///   fills, its column is removed for every waiting query and the waiting queue is re-ordered.
@@ -82,7 +82,7 @@ std::vector<int64_t> parse_capacities(const std::string& text);
 std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>& capacities, const std::string& mode,
                          int64_t first_rows = 10, const std::vector<int64_t>& in_use = {});
 
-/// What the epoch logic switches (model-spec 7.4, 8.3, 8.4).
+/// What the epoch logic switches (docs/model.md §7.4, §8.3, §8.4).
 struct TrainPhase {
   int64_t epoch = 0;
   bool pretrain = true;               ///< epoch < finetune_epoch

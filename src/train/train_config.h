@@ -1,4 +1,4 @@
-// Training configuration (spec: ../shared/docs/model-spec.md sections 6-8).
+// Training configuration (docs/model.md §6-§8).
 #pragma once
 #include <string>
 #include <vector>
@@ -9,7 +9,7 @@
 namespace sw {
 
 struct LossConfig {
-  std::string chamfer = "smooth_l1";  ///< smooth_l1 (reference, spec 6.1) or squared_l2 (paper)
+  std::string chamfer = "smooth_l1";  ///< smooth_l1 (reference, docs/model.md §6.1) or squared_l2 (paper)
   double pts_beta = 0.2;
   double pts_weight = 0.5;
   double cls_weight = 2.0;
@@ -41,7 +41,7 @@ struct LossConfig {
 
 struct TrainConfig {
   int64_t epochs = 64;
-  int64_t finetune_epoch = 5;            ///< first epoch of finetuning (spec 7.4)
+  int64_t finetune_epoch = 5;            ///< first epoch of finetuning (docs/model.md §7.4)
   int64_t batch_size = 2;                ///< samples per process
   int64_t grad_accum = 1;
   double lr = 2e-4;
@@ -86,7 +86,8 @@ struct TrainConfig {
     v.choice("optimizer_impl", optimizer_impl, {"auto", "multi_tensor", "per_tensor"},
              "AdamW step and gradient clipping: one multi-tensor (foreach) launch per parameter list or LibTorch's "
              "loop per tensor; the same update and optimiser state (auto: multi_tensor on CUDA)");
-    v.choice("scheduling", scheduling, {"tass", "none", "manual"}, "query timestamp scheduling (spec 7; ablation)");
+    v.choice("scheduling", scheduling, {"tass", "none", "manual"},
+             "query timestamp scheduling (docs/model.md §7; ablation)");
     v.choice("tass_distributed", tass_distributed, {"allreduce", "per_rank"}, "TASS statistics across ranks");
     v.field("max_iters_per_epoch", max_iters_per_epoch, "cap on iterations per epoch (0 = all)", cfg::at_least(0));
     v.field("log_interval", log_interval, "iterations between log lines", cfg::between(1, 1000000));
@@ -103,7 +104,7 @@ struct TrainConfig {
             "epochs between checkpoints (with best_metric set, an epoch that evaluates writes one too)", cfg::between(1, 100000));
     v.field("keep_last", keep_last, "epoch checkpoints kept (latest.pt and best.pt are extra names)", cfg::between(1, 1000));
     v.field("max_bad_steps", max_bad_steps, "consecutive non-finite losses before stopping", cfg::between(1, 1000000));
-    v.section("loss", loss, "loss terms (spec 6)");
+    v.section("loss", loss, "loss terms (docs/model.md §6)");
   }
   void validate(const std::string& path) const {
     parse_mult_rules(lr_mult, path + ".lr_mult");

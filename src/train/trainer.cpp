@@ -235,6 +235,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   if (!resume && !cfg.model.backbone.pretrained.empty())  // only a fresh run loads it
     SW_CHECK_DATA(fs::exists(cfg.model.backbone.pretrained), "model.backbone.pretrained: file '",
                   cfg.model.backbone.pretrained, "' does not exist");
+  if (cfg.train.eval_interval > 0) check_model_eval_config(cfg);
   const bool track_best = cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty();
   const bool best_higher = track_best ? best_metric_higher_is_better(cfg) : true;
 
@@ -303,7 +304,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
       if (!v[0].is_same(t)) t.copy_(v[0]);
     };
   TemporalScheduler sched(cfg.train.scheduling, caps, cfg.train.tass_distributed, reduce, torch::kCPU);
-  GlobalNormalizer normalizer;  // loss averages over the global batch (spec 6.1 avg factors, all ranks)
+  GlobalNormalizer normalizer;  // loss averages over the global batch (docs/model.md §6.1 avg factors, all ranks)
   if (env.enabled()) {
     normalizer.world_size = env.world_size;
     normalizer.all_reduce = reduce;

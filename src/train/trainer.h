@@ -1,4 +1,4 @@
-// The training loop (model-spec 6-8): phases and TASS per epoch, AdamW with warm-up + per-epoch cosine,
+// The training loop (docs/model.md §6-§8): phases and TASS per epoch, AdamW with warm-up + per-epoch cosine,
 // gradient accumulation and clipping, optional bf16 autocast on CUDA, data-parallel processes on c10d,
 // atomic checkpoints with exact resume, SIGINT/SIGTERM handling, progress display, TensorBoard + JSONL logs.
 #pragma once

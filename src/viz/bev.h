@@ -2,7 +2,7 @@
 //
 // Grid: (200, 200, 16) labels, axes [x, y, z] of an ego frame (x forward, y left, z up), voxel (i, j, k) centred
 // at (-40 + 0.4 (i + 0.5), -40 + 0.4 (j + 0.5), -1 + 0.4 (k + 0.5)) m, linear index (i * 200 + j) * 16 + k,
-// 17 = free (data-eval-spec 4).
+// 17 = free (docs/data-eval.md §4).
 // Panel: x forward points UP, y left points LEFT (the driver's view from above): cell (i, j) is the
 // scale x scale block at row (199 - i) * scale, column (199 - j) * scale.
 #pragma once

@@ -1,4 +1,4 @@
-// Photometric jitter (data-eval-spec §3.4): the float formulas against the reference's torch implementation
+// Photometric jitter (docs/data-eval.md §3.4): the float formulas against the reference's torch implementation
 // (GpuPhotoMetricDistortion with kornia's rgb_to_hsv / hsv_to_rgb, run here on CPU torch with fixed draws),
 // the draw statistics, and the wiring in the sample loader (independent draw per image, reproducible per seed).
 #include <cmath>

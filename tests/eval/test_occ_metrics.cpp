@@ -1,4 +1,4 @@
-// Occupancy confusion / IoU (data-eval-spec 5.2) against hand-computed small cases.
+// Occupancy confusion / IoU (docs/data-eval.md §5.2) against hand-computed small cases.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// Planning L2 / collision (data-eval-spec 5.4) on hand-built trajectories and obstacle maps.
+// Planning L2 / collision (docs/data-eval.md §5.4) on hand-built trajectories and obstacle maps.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// get_occ voxelisation (model-spec 9): every step on hand-built inputs, then the whole routine.
+// get_occ voxelisation (docs/model.md §9): every step on hand-built inputs, then the whole routine.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

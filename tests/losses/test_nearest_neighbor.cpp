@@ -1,4 +1,4 @@
-// Exact 1-NN matching (model-spec 6.1): hand-built ties, brute-force agreement, CPU vs tensor path.
+// Exact 1-NN matching (docs/model.md §6.1): hand-built ties, brute-force agreement, CPU vs tensor path.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-// Point (Chamfer) and focal losses of model-spec 6.1 against hand-computed values.
+// Point (Chamfer) and focal losses of docs/model.md §6.1 against hand-computed values.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

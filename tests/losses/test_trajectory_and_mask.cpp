@@ -1,4 +1,4 @@
-// Trajectory loss (model-spec 6.6) and forecast validity mask (5.3).
+// Trajectory loss (docs/model.md §6.6) and forecast validity mask (§5.3).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

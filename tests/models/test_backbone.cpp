@@ -1,4 +1,4 @@
-// ResNet + FPN (model-spec 2).
+// ResNet + FPN (docs/model.md §2).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

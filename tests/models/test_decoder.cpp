@@ -1,4 +1,4 @@
-// Decoder pieces (model-spec 4): sampling, adaptive mixing, TS-MHSA, one decoder layer.
+// Decoder pieces (docs/model.md §4): sampling, adaptive mixing, TS-MHSA, one decoder layer.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -113,7 +113,7 @@ TEST(AdaptiveMixing, MatchesPerQueryLoop) {
   torch::manual_seed(6);
   const int64_t d = 8, g = 2, pin = 3, pout = 5, c = d / g;
   AdaptiveMixing mix(d, pin, g, pout);
-  EXPECT_EQ(mix->parameter_generator->weight.abs().max().item<float>(), 0.0f);  // spec 8.1
+  EXPECT_EQ(mix->parameter_generator->weight.abs().max().item<float>(), 0.0f);  // docs/model.md §8.1
   {
     torch::NoGradGuard ng;
     mix->parameter_generator->weight.normal_();
@@ -215,7 +215,7 @@ TEST(DecoderLayer, InitShapesAndRefinement) {
   EXPECT_EQ(out.x.sizes(), (std::vector<int64_t>{b, n, cfg.embed_dims}));
   EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{b, n, 6, 17}));
   EXPECT_EQ(out.points.sizes(), (std::vector<int64_t>{b, n, 6, 3}));
-  // new points: n(mean_r d(points) + 0.5 * REG(x)) (spec 4.6)
+  // new points: n(mean_r d(points) + 0.5 * REG(x)) (docs/model.md §4.6)
   auto delta = 0.5 * layer->reg_branch->forward(out.x).view({b, n, 6, 3});
   auto ref = normalise_points(denormalise_points(pts, cfg.pc_range).mean(2, true) + delta, cfg.pc_range);
   EXPECT_TRUE(torch::allclose(out.points, ref, 1e-5, 1e-6));

@@ -1,4 +1,4 @@
-// Top-level SparseWorld (model-spec 3, 5): shape contract, gradient flow, temporal mask, Adaptive Scaling,
+// Top-level SparseWorld (docs/model.md §3, §5): shape contract, gradient flow, temporal mask, Adaptive Scaling,
 // determinism, and that every ablation / compatibility switch changes the computation.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -170,7 +170,7 @@ TEST(SparseWorld, GradientFlow) {
     return false;
   };
 
-  // decoder losses (spec 4.7): never reach P_init, MLP_scale or MLP_plan; positions detached between layers
+  // decoder losses (docs/model.md §4.7): never reach P_init, MLP_scale or MLP_plan; positions detached between layers
   zero();
   auto out = model->forward_head(feats, in);
   (out.layer_logits[0].sum() + out.layer_logits[1].sum() + out.layer_points[1].sum() * 10).backward();
@@ -180,7 +180,7 @@ TEST(SparseWorld, GradientFlow) {
   EXPECT_TRUE(any_grad("decoder_layers.0.mixing."));
   EXPECT_TRUE(any_grad("decoder_layers.1.reg_branch."));
   EXPECT_TRUE(any_grad("decoder_layers.1.sampling.scale_weights."));  // level weights, through the kernel
-  // layers 0 and 1 have one input point, hence zero spread: the offsets get no gradient there (spec 4.2)
+  // layers 0 and 1 have one input point, hence zero spread: the offsets get no gradient there (docs/model.md §4.2)
   EXPECT_FALSE(any_grad("decoder_layers.1.sampling.sampling_offset."));
 
   zero();
@@ -189,7 +189,7 @@ TEST(SparseWorld, GradientFlow) {
   EXPECT_FALSE(any_grad("decoder_layers.0.reg_branch."));
   EXPECT_TRUE(any_grad("decoder_layers.0.norm3."));  // features are not detached
 
-  // init-point loss: the only path into P_init and MLP_scale (spec 3.3)
+  // init-point loss: the only path into P_init and MLP_scale (docs/model.md §3.3)
   zero();
   out = model->forward_head(feats, in);
   out.init_points.sum().backward();
@@ -198,7 +198,7 @@ TEST(SparseWorld, GradientFlow) {
   EXPECT_TRUE(any_grad("plan_head."));
   EXPECT_FALSE(any_grad("decoder_layers."));
 
-  // first trajectory step: attends to detached keys -> no gradient into the decoder (spec 5.3)
+  // first trajectory step: attends to detached keys -> no gradient into the decoder (docs/model.md §5.3)
   zero();
   out = model->forward_head(feats, in);
   out.traj.select(1, 0).sum().backward();
@@ -280,7 +280,7 @@ TEST(SparseWorld, AdaptiveScalingRangeAndApplication) {
   EXPECT_NEAR(gamma[0][0][0].item<double>(), 1.5, 1e-6);
   EXPECT_NEAR(gamma[0][0][1].item<double>(), 0.8, 1e-6);
   EXPECT_NEAR(gamma[0][0][2].item<double>(), 1.15, 1e-6);
-  // init table ranges (spec 3.1)
+  // init table ranges (docs/model.md §3.1)
   EXPECT_GE(table.min().item<double>(), 0.0);
   EXPECT_LE(table.select(-1, 0).max().item<double>(), 1.1);
   EXPECT_GT(table.select(-1, 0).max().item<double>(), 1.0);  // x reaches beyond 1 (with 24 rows, very likely)

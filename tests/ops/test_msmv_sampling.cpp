@@ -1,4 +1,4 @@
-// msmv_sampling (model-spec 12) against a naive per-point scalar loop, values and gradients.
+// msmv_sampling (docs/model.md §12) against a naive per-point scalar loop, values and gradients.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

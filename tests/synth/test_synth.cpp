@@ -429,7 +429,7 @@ Pose pose_of(const Json& rec) {
 }
 
 TEST_F(SynthTiny, TableCalibrationReproducesTheRendererProjection) {
-  // occ2img = K4 . inv(ego2global_C . sensor2ego_C) . ego2global_L (data-eval-spec.md §1.3), from the JSON alone
+  // occ2img = K4 . inv(ego2global_C . sensor2ego_C) . ego2global_L (docs/data-eval.md §1.3), from the JSON alone
   Json sd = parse_json_file(table("sample_data")), cs = parse_json_file(table("calibrated_sensor")),
        sensor = parse_json_file(table("sensor")), ego = parse_json_file(table("ego_pose")),
        scene = parse_json_file(table("scene"));

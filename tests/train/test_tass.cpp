@@ -1,4 +1,4 @@
-// Temporal-Aware Self-Scheduling (model-spec 7): statistics, assignment, ablations, phases, CSV and CLI.
+// Temporal-Aware Self-Scheduling (docs/model.md §7): statistics, assignment, ablations, phases, CSV and CLI.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -226,7 +226,7 @@ TEST(TassScheduler, ModesResetAndAllReduce) {
 }
 
 TEST(TrainPhaseTest, ReferenceSchedule) {
-  // finetune_epoch 5, 64 epochs, F = 6 (model-spec 7.4, 8.4)
+  // finetune_epoch 5, 64 epochs, F = 6 (docs/model.md §7.4, §8.4)
   for (int64_t e = 0; e < 5; ++e) {
     const TrainPhase p = train_phase(e, 5, 64, 6);
     EXPECT_TRUE(p.pretrain && p.reset_stats && p.assign_every_iteration && !p.install_temporal_mask);
@@ -388,7 +388,7 @@ TEST(TassCli, ShowReadsATrainingCheckpoint) {
 }
 
 TEST(LossOptions, FilledFromTrainLossConfig) {
-  // train.loss defaults equal the loss library's defaults (model-spec 6.1), and every key is carried over
+  // train.loss defaults equal the loss library's defaults (docs/model.md §6.1), and every key is carried over
   LossConfig c;
   const PointSetLossOptions d = loss_options_from(c), ref;
   EXPECT_EQ(d.chamfer, ref.chamfer);

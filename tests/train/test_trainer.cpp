@@ -472,6 +472,40 @@ TEST(Trainer, EvalPointClassDiagnosticOfAConstantClassifier) {
   EXPECT_NEAR(flat.scalars.at("diagnostics/point_class/balanced_accuracy"), 1.0 / k, 1e-12)
       << "one class recalled fully, the others not at all";
   EXPECT_LE(flat.scalars.at("diagnostics/point_class/accuracy"), flat.scalars.at("diagnostics/point_class/majority_share"));
+  // the score diagnostics of the same constant classifier: terrain at sigmoid(5) = 0.993 everywhere, so every point on
+  // a terrain voxel has the right arg-max with that score, every other class none, and the maximum score of every
+  // point falls in the top bin
+  if (flat.scalars.count("diagnostics/scores/0s/class/terrain/true_score"))
+    EXPECT_NEAR(flat.scalars.at("diagnostics/scores/0s/class/terrain/true_score"), 1.0 / (1.0 + std::exp(-5.0)), 1e-5);
+  int other_classes = 0;
+  for (const auto& [key, v] : flat.scalars) {
+    const std::string prefix = "diagnostics/scores/0s/class/", suffix = "/argmax";
+    if (key.rfind(prefix, 0) != 0 || key.size() < suffix.size() ||
+        key.compare(key.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    const bool terrain = key == prefix + "terrain" + suffix;
+    EXPECT_EQ(v, terrain ? 1.0 : 0.0) << key;
+    other_classes += !terrain;
+  }
+  EXPECT_GT(other_classes, 0) << "no point landed on a class other than terrain: the test cannot tell right from constant";
+  EXPECT_NEAR(flat.scalars.at("diagnostics/scores/0s/occupied/max_score_p10"), 0.975, 1e-12);
+  EXPECT_NEAR(flat.scalars.at("diagnostics/scores/0s/free/max_score_p90"), 0.975, 1e-12);
+  EXPECT_NEAR(flat.scalars.at("diagnostics/scores/0s/occupied/share") + flat.scalars.at("diagnostics/scores/0s/free/share"),
+              1.0, 1e-12);
+}
+
+// `eval` scores without a visibility mask; a config that asks for one is refused instead of labelled as masked.
+TEST(Trainer, ModelEvaluationRefusesAVisibilityMaskItDoesNotApply) {
+  RandomTinyEval e(1);
+  e.cfg.eval.mask = "camera";
+  try {
+    e.run();
+    FAIL() << "eval.mask = camera was accepted";
+  } catch (const ConfigError& err) {
+    EXPECT_NE(std::string(err.what()).find("eval-occ --mask camera"), std::string::npos) << err.what();
+  }
+  e.cfg.eval.mask = "none";
+  EXPECT_NO_THROW(check_model_eval_config(e.cfg));
 }
 
 // Every ablation overlay of configs/ablations/ trains through both phases, and the scheduling ones evaluate (what
