@@ -205,11 +205,18 @@ TEST(Config, ShippedConfigsAllLoad) {
   }
 }
 
-TEST(Config, TinyConfigSaysItsResizeRangeMissesTheTestScaleOnPurpose) {
-  // configs/tiny.yaml keeps the reference's absolute resize_lim although it misses its test scale (the comments say
-  // why): the key turns train's warning about it into a debug line; other configs still get the warning
+TEST(Config, TinyConfigTrainsAtItsTestScale) {
+  // configs/tiny.yaml resizes its training images around the test scale of its own camera and input sizes (the
+  // reference's absolute range is for 1600 x 900), so train has nothing to warn about and needs no opt-out
   const Config tiny = load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml");
-  EXPECT_TRUE(tiny.data.augment.resize_lim_mismatch_ok);
+  const auto& a = tiny.data.augment;
+  // the test transform's scale, r_test = max(in_h / H, in_w / W) (docs/data-eval.md §3.2): 0.727 for 198 x 352 -> 96 x 256
+  const double r_test = std::max(static_cast<double>(tiny.data.input_size[0]) / tiny.data.source_size[0],
+                                 static_cast<double>(tiny.data.input_size[1]) / tiny.data.source_size[1]);
+  EXPECT_NEAR(r_test, 256.0 / 352.0, 1e-12);
+  EXPECT_LE(a.resize_lim[0], r_test);
+  EXPECT_GE(a.resize_lim[1], r_test);
+  EXPECT_FALSE(a.resize_lim_mismatch_ok);
   EXPECT_FALSE(load_config("").data.augment.resize_lim_mismatch_ok);
 }
 

@@ -26,14 +26,19 @@ bool is_worker() { return std::getenv(kWorkerVar) != nullptr; }
 /// The tiny model, dropout 0 (the only randomness of a training forward), `batch` samples per process;
 /// 3 epochs (pretraining + 2 finetuning epochs with forecasts, temporal mask and TASS) of 4 samples. BatchNorm
 /// statistics frozen (norm_eval): batch statistics are per process (no SyncBatchNorm), so with BatchNorm in training
-/// mode two processes of batch b normalise differently from one of batch 2b, by design.
+/// mode two processes of batch b normalise differently from one of batch 2b, by design. The ResNet is frozen too: with
+/// frozen statistics its random init is un-normalised, its activations grow large, and AdamW turns the rounding
+/// differences of a batch-2 against a batch-1 convolution into steps of the size of the learning rate (measured
+/// 2.2e-3 against 3.1e-3 of total movement on full-size inputs); everything the data parallelism does (sharding,
+/// global loss normalisers, gradient all-reduce, TASS statistics) is in the trained rest of the model.
 Config dp_config(const std::string& data, const std::string& work_dir, int64_t batch) {
   return load_config(std::string(SW_SOURCE_DIR) + "/configs/tiny.yaml",
                      {"work_dir=" + work_dir, "data.dataroot=" + data, "data.train_split=all", "data.val_split=all",
                       "data.source_size=[54,96]", "data.input_size=[32,64]", "data.num_workers=1",
                       "model.num_query=16", "model.num_fu_query=[4,4,4,4,4,4]", "model.num_layers=2",
                       "model.num_refines=[1,4]", "model.embed_dims=32", "model.backbone.fpn_channels=32",
-                      "model.num_heads=2", "model.ffn_dims=32", "model.dropout=0", "model.backbone.norm_eval=true", "train.epochs=3",
+                      "model.num_heads=2", "model.ffn_dims=32", "model.dropout=0", "model.backbone.norm_eval=true",
+                      "model.backbone.frozen_stages=4", "train.epochs=3",
                       "train.finetune_epoch=1", "train.warmup_iters=2", "train.log_interval=1",
                       "train.max_iters_per_epoch=0", "train.batch_size=" + std::to_string(batch)});
 }
