@@ -38,8 +38,7 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   // the scores and keep-mask exactly as the voxelisation computes them (eval/voxelize.h, steps 1-3)
   torch::Tensor scores = spread_suppress(torch::sigmoid(logits.to(torch::kFloat32)), pts_n, vox_.spread_thr);
   const torch::Tensor pts_m = decode_points(pts_n, vox_.pc_range);
-  const torch::Tensor thr = torch::tensor(std::vector<float>(vox_.score_thr.begin(), vox_.score_thr.end()))
-                                .to(logits.device());
+  const torch::Tensor& thr = threshold_tensor(vox_, logits.device());  // the voxelisation's own (cached) thresholds
   const torch::Tensor keep = point_keep_mask(scores, pts_m, thr, vox_.ctr_dist_thr).reshape({-1});
   scores = scores.reshape({-1, c});
   auto [max_score, arg] = scores.max(-1);
