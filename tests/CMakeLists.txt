@@ -40,6 +40,11 @@ endforeach()
 add_test(NAME docs_check COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/check_docs.py" --root "${CMAKE_SOURCE_DIR}"
          --bin $<TARGET_FILE:sparseworld>)
 add_test(NAME docs_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/docs/test_check_docs.py")
+# The documented commands, run against a small synthetic world (scripts/doc_commands.py; docs/development.md,
+# "The docs check"); the real-data blocks run when ../shared/realdata is there.
+add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/doc_commands.py"
+         --root "${CMAKE_SOURCE_DIR}" --bin $<TARGET_FILE:sparseworld> --shared "${CMAKE_SOURCE_DIR}/../shared")
+set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow)
 
 # ---- libFuzzer targets (opt-in): the .npy/.npz reader and the JSON/table reader, built from their sources with
 # clang's -fsanitize=fuzzer,address,undefined and without LibTorch. Configure a separate build directory with
