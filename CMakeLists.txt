@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(sparseworld VERSION 0.1.0 LANGUAGES CXX)
+project(sparseworld VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -16,23 +16,31 @@ set(SW_SANITIZE "" CACHE STRING "Comma-separated sanitizers for a checking build
 set(SW_OFFLINE_DEPS "" CACHE PATH "Prefix made by scripts/pack_offline_deps.sh (air-gapped GPU hosts)")
 set(SW_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with torch + numpy for the interoperability tests")
 
+set(SW_CUDA_ARCHITECTURES "90" CACHE STRING
+    "CUDA architectures of the kernels (90 = H100/H200; a list such as \"80;90\"); -DCMAKE_CUDA_ARCHITECTURES wins")
+if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)  # before enable_language(CUDA), which would pick nvcc's default
+  set(CMAKE_CUDA_ARCHITECTURES "${SW_CUDA_ARCHITECTURES}")
+endif()
+option(SW_USE_CCACHE "Compile through ccache when it is installed and no CMAKE_CXX_COMPILER_LAUNCHER is given" ON)
+
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(SwDependencies)
 
-# ---- one static library per area (src/<area>), acyclic dependencies ----------------------------
-# core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;  everything <- train <- deploy
-# eval, data <- viz
+# ---- one static library per area (src/<area>), acyclic dependencies (docs/architecture.md) -----------
+# core <- io;  core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;
+# models, eval, io <- deploy;  eval, losses, models, synth, io <- train;  eval, data <- viz
 set(SW_AREA_DEPS_core "")
+set(SW_AREA_DEPS_io "sw_core")
 set(SW_AREA_DEPS_data "sw_core")
 set(SW_AREA_DEPS_synth "sw_core")
 set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
 set(SW_AREA_DEPS_losses "sw_ops")
 set(SW_AREA_DEPS_eval "sw_data;sw_ops")
-set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth")
-set(SW_AREA_DEPS_deploy "sw_train")
+set(SW_AREA_DEPS_deploy "sw_models;sw_eval;sw_io")
+set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth;sw_io")
 set(SW_AREA_DEPS_viz "sw_eval;sw_data")
-set(SW_AREAS core data synth ops models losses eval train deploy viz)
+set(SW_AREAS core io data synth ops models losses eval deploy train viz)
 
 foreach(area IN LISTS SW_AREAS)
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/*.cpp")
@@ -57,9 +65,13 @@ foreach(area IN LISTS SW_AREAS)
   endif()
 endforeach()
 target_include_directories(sw_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
-target_compile_definitions(sw_core PUBLIC
-  SW_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-  SW_VERSION="${PROJECT_VERSION}")
+# the version reaches one translation unit only (src/core/version.h), so a bump does not rebuild the project
+set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/core/version.cpp" PROPERTIES
+                            COMPILE_DEFINITIONS SW_VERSION="${PROJECT_VERSION}")
+# the official split lists are compiled in: nothing reads the source tree at run time
+include(SwOfficialSplits)
+sw_generate_official_splits(_sw_splits_cpp)
+target_sources(sw_data PRIVATE "${_sw_splits_cpp}")
 if(SW_WITH_CUDA)
   target_compile_definitions(sw_core PUBLIC SW_WITH_CUDA=1)
 endif()
@@ -83,9 +95,6 @@ if(NOT SW_WITH_CUDA)
   if(CMAKE_CUDA_COMPILER)
     enable_language(CUDA)
     set(CMAKE_CUDA_STANDARD 17)
-    if(NOT CMAKE_CUDA_ARCHITECTURES OR CMAKE_CUDA_ARCHITECTURES STREQUAL "52")
-      set(CMAKE_CUDA_ARCHITECTURES 90)
-    endif()
     file(GLOB _cu_check CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/ops/*.cu")
     if(_cu_check)
       add_library(sw_cuda_compile_check OBJECT ${_cu_check})

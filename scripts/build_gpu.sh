@@ -40,7 +40,7 @@ echo "build_gpu: nccl.h in '${NCCL_INC:-<not found>}'"
 t0=$(date +%s)
 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
-  -DSW_PYTHON="$PY" -DCMAKE_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
+  -DSW_PYTHON="$PY" -DSW_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
 # SW_TARGETS="sparseworld test_train": build only these (e.g. a short device call), default everything
 TARGETS=()
 for t in ${SW_TARGETS:-}; do TARGETS+=(--target "$t"); done

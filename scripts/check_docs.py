@@ -175,7 +175,9 @@ def command_lines(root):
                 for part in re.split(r"&&|\|\||;|\|", cmd):
                     words = part.split()
                     for i, w in enumerate(words):
-                        if (w.endswith("/sparseworld") or w == "sparseworld") and "=" not in w:
+                        # the program, not a path handed to an option (`--bin build/sparseworld`)
+                        if (w.endswith("/sparseworld") or w == "sparseworld") and "=" not in w and \
+                                not (i > 0 and words[i - 1].startswith("-")):
                             yield rel, start, words[i + 1:]
                             break
 

@@ -3,7 +3,12 @@
 if(NOT TARGET GTest::gtest)
   find_package(GTest REQUIRED)
 endif()
-include(GoogleTest)
+include(SwTestSuites)
+# suites that take about a minute or more on 2 cores (ctest -j2, 2026-12-20): label "slow" (ctest -LE slow runs
+# the rest)
+set(SW_SLOW_SUITES Trainer Cli ModelBench)
+# what a test area needs beyond its own library: the deployment tests make their scenes with the generator
+set(SW_TEST_EXTRA_LIBS_deploy sw_synth)
 
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")
 foreach(area IN LISTS _areas)
@@ -18,21 +23,22 @@ foreach(area IN LISTS _areas)
   add_executable(${t} ${_srcs} "${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp")
   # a test binary links only its own area (and what that area depends on)
   if(TARGET sw_${area})
-    target_link_libraries(${t} PRIVATE sw_${area} GTest::gtest)
+    target_link_libraries(${t} PRIVATE sw_${area} ${SW_TEST_EXTRA_LIBS_${area}} GTest::gtest)
   else()
     target_link_libraries(${t} PRIVATE sparseworld_core GTest::gtest)
   endif()
   target_include_directories(${t} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   set_target_properties(${t} PROPERTIES ENABLE_EXPORTS ON)  # -rdynamic: names in crash backtraces
   target_compile_definitions(${t} PRIVATE
+    SW_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SW_TEST_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
     SW_BINARY_DIR="${CMAKE_BINARY_DIR}"
     SW_PYTHON="${SW_PYTHON}")
   if(SW_USE_PCH)
     target_precompile_headers(${t} REUSE_FROM sw_core)
   endif()
-  add_test(NAME ${t} COMMAND ${t} --gtest_color=no WORKING_DIRECTORY "${CMAKE_BINARY_DIR}")
-  set_tests_properties(${t} PROPERTIES ENVIRONMENT "SW_BIN=$<TARGET_FILE:sparseworld>")
+  # one CTest entry per test suite, "test_<area>:<Suite>" (cmake/SwTestSuites.cmake)
+  sw_add_gtest_suites(${t} TIMEOUT 900 SLOW ${SW_SLOW_SUITES} ENVIRONMENT "SW_BIN=$<TARGET_FILE:sparseworld>")
 endforeach()
 
 # The documentation check (scripts/check_docs.py: links, no history narrative, no citations of the external

@@ -89,8 +89,8 @@ int run(const CeilingArgs& a) {
   }
   const auto cls = ev[0].at(cfg.eval.horizons.front()).per_class_iou();
   md << "\nPer-class IoU, cover placement, " << sw::horizon_label(cfg.eval.horizons.front()) << ":";
-  for (int64_t c = 0; c + 1 < sw::kOccNumClasses; ++c)
-    if (std::isfinite(cls[c])) md << " " << sw::occ_class_names()[c] << " " << pct(cls[c]);
+  for (int64_t c = 0; c + 1 < sw::occ::kNumLabels; ++c)
+    if (std::isfinite(cls[c])) md << " " << sw::occ::kLabelNames[c] << " " << pct(cls[c]);
   md << "\n";
   std::cout << md.str();
 
@@ -107,7 +107,7 @@ int run(const CeilingArgs& a) {
         js << ", \"" << sw::ceiling_placement_name(placements[p]) << "\": {\"iou\": " << json_pct(c.geometric_iou())
            << ", \"miou\": " << json_pct(c.miou()) << ", \"per_class_iou\": [";
         const auto pc = c.per_class_iou();
-        for (int64_t k = 0; k + 1 < sw::kOccNumClasses; ++k) js << (k ? ", " : "") << json_pct(pc[k]);
+        for (int64_t k = 0; k + 1 < sw::occ::kNumLabels; ++k) js << (k ? ", " : "") << json_pct(pc[k]);
         js << "]}";
       }
       js << "}";

@@ -221,7 +221,8 @@ int run_inspect(const DataArgs& a) {
   for (size_t k = 0; k < s.boxes.size(); ++k) boxes += (k ? ", " : "") + std::to_string(s.boxes[k].size());
   o.add("planning_boxes_per_future_frame", boxes + "]");
   if (!a.occ_root.empty()) {
-    torch::Tensor occ = torch::empty({a.num_future + 1, sw::kOccX, sw::kOccY, sw::kOccZ}, torch::kUInt8);
+    torch::Tensor occ =
+        torch::empty({a.num_future + 1, sw::occ::kGridX, sw::occ::kGridY, sw::occ::kGridZ}, torch::kUInt8);
     std::string counts = "[";
     for (int k = 0; k <= a.num_future; ++k) {
       const std::string& tok = k == 0 ? s.token : s.future_tokens[k - 1];

@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "models/reference_names.h"
 #include "models/sparse_world.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 
 namespace {
 

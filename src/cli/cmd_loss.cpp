@@ -15,9 +15,9 @@
 #include "losses/loss_options.h"
 #include "models/reference_names.h"
 #include "models/sparse_world.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 #include "train/sparse_world_loss.h"
-#include "train/tass.h"
+#include "models/tass.h"
 
 namespace {
 
@@ -95,8 +95,7 @@ int run(const LossArgs& a) {
   sw::CheckpointReader(a.checkpoint).load_module("model/", *model);
   model->to(device);
 
-  std::vector<int64_t> caps{c.model.num_query};
-  for (auto k : c.model.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = c.model.stamp_capacities();
   sw::TemporalScheduler sched(c.train.scheduling, caps);
   if (m.count("tass_counts")) {
     sched.counts().copy_(take(m, "tass_counts", {N, F + 1}, torch::kLong, a.batch));

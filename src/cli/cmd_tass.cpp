@@ -5,8 +5,8 @@
 #include "cli/registry.h"
 #include "core/config.h"
 #include "core/error.h"
-#include "train/checkpoint.h"
-#include "train/tass.h"
+#include "io/checkpoint_file.h"
+#include "models/tass.h"
 
 namespace {
 
@@ -46,8 +46,7 @@ sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (docs/model
                            std::string mode = "tass";
                            if (r.has("meta/config_yaml")) {
                              const sw::Config c = sw::config_from_yaml_text(r.text("meta/config_yaml"), *ckpt + ":meta/config_yaml");
-                             capacities.push_back(c.model.num_query);
-                             for (auto k : c.model.num_fu_query) capacities.push_back(k);
+                             capacities = c.model.stamp_capacities();
                              mode = c.train.scheduling;
                            }
                            if (!show_caps->empty()) capacities = sw::parse_capacities(*show_caps);

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/torch_compat.h"
+#include "core/version.h"
 
 int main(int argc, char** argv) {
   sw::install_cpu_caching_allocator();
@@ -18,7 +19,8 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off (before or after the subcommand)")
       ->capture_default_str();
-  app.set_version_flag("--version", std::string("sparseworld " SW_VERSION " (LibTorch ") + sw::compat::torch_version() + ")");
+  app.set_version_flag("--version", std::string("sparseworld ") + sw::version() + " (LibTorch " +
+                                         sw::compat::torch_version() + ")");
 
   auto& cmds = sw::cli::commands();
   std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <cstring>
 #include <set>
+#include <sstream>
 
 #include <spdlog/spdlog.h>
 
@@ -14,6 +15,7 @@
 #include "data/index_cache.h"
 #include "data/npz.h"
 #include "data/occ_gt.h"
+#include "data/official_splits.h"
 #include "data/photometric.h"
 #include "data/table_version.h"
 
@@ -27,22 +29,31 @@ std::vector<int32_t> resolve_split(const NuScenesTables& t, const std::string& s
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int32_t>(i);
     return all;
   }
-  std::string file = split;
+  std::string file = split;  // what messages name: the list's file, or the built-in official list
   static const std::set<std::string> official = {"train", "val", "test", "mini_train", "mini_val"};
+  bool shipped_list = false;
+  std::ifstream from_file;
+  std::istringstream built_in;
   if (official.count(split)) {
-    // a dataset may bring its own lists (the synthetic world does); else the official nuScenes lists that
-    // ship with the project (configs/splits/, from nuscenes-devkit utils/splits.py)
+    // a dataset may bring its own lists (the synthetic world does); else the official nuScenes lists compiled
+    // into the program (configs/splits/, from nuscenes-devkit utils/splits.py; data/official_splits.h)
     file = (fs::path(t.dataroot) / "splits" / (split + ".txt")).string();
-    if (!fs::exists(file)) file = (fs::path(SW_SOURCE_DIR) / "configs" / "splits" / (split + ".txt")).string();
-    if (!fs::exists(file))
-      SW_THROW(ConfigError, "split '", split, "': neither ", t.dataroot, "/splits/", split, ".txt nor ", file,
-               " exists (use data.*_split = all or a scene-list file)");
+    if (!fs::exists(file)) {
+      const char* text = official_split_list(split);
+      SW_CHECK_DATA(text != nullptr, "split '", split, "': ", file, " does not exist and no official list is built in");
+      built_in.str(text);
+      file = "the built-in official '" + split + "' list (configs/splits/" + split + ".txt)";
+      shipped_list = true;
+    }
   } else if (!fs::exists(file)) {
     SW_THROW(ConfigError, "split '", split, "': not 'all', an official split name or an existing scene-list file");
   }
-  const bool shipped_list = official.count(split) && file.rfind(std::string(SW_SOURCE_DIR), 0) == 0;
+  if (!shipped_list) {
+    from_file.open(file);
+    SW_CHECK_DATA(from_file.good(), "split '", split, "': cannot read ", file);
+  }
+  std::istream& f = shipped_list ? static_cast<std::istream&>(built_in) : from_file;
   size_t absent = 0;
-  std::ifstream f(file);
   std::vector<int32_t> out;
   std::string line;
   size_t lineno = 0;
@@ -162,7 +173,7 @@ LoadedSample load_sample(const NuScenesTables& t, int32_t sample, const SampleLo
       for (int c = 0; c < 4; ++c) s.fut2cur[k][r][c] = static_cast<float>(ts.fut2cur[k](r, c));
   }
   if (o.load_occ) {
-    s.occ = torch::empty({F + 1, kOccX, kOccY, kOccZ}, torch::kUInt8);
+    s.occ = torch::empty({F + 1, occ::kGridX, occ::kGridY, occ::kGridZ}, torch::kUInt8);
     for (int64_t k = 0; k <= F; ++k) {
       const std::string& tok = k == 0 ? ts.token : ts.future_tokens[k - 1];
       Occ3DLabels l = read_occ3d_labels(occ_path(o.occ_root, ts.scene, tok), /*with_masks=*/false);

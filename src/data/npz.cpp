@@ -410,7 +410,7 @@ std::vector<uint8_t> occ_member(const std::string& z, const std::vector<ZipEntry
   if (a.descr != "|u1" && a.descr != "|b1" && a.descr != "<u1" && a.descr != "<b1")
     SW_THROW(DataError, what, ": dtype '", a.descr, "', expected '|u1' or '|b1' (Occ3D labels)");
   if (a.fortran_order) SW_THROW(DataError, what, ": fortran_order True, expected C order");
-  if (a.shape != std::vector<int64_t>{kOccX, kOccY, kOccZ})
+  if (a.shape != std::vector<int64_t>{occ::kGridX, occ::kGridY, occ::kGridZ})
     SW_THROW(DataError, what, ": shape ", a.shape_str(), ", expected (200, 200, 16)");
   for (size_t i = 0; i < a.data.size(); ++i)
     if (a.data[i] > max_value)
@@ -434,7 +434,7 @@ Occ3DLabels read_occ3d_labels(const std::string& path, bool with_masks) {
                ".npy' is missing (expected semantics, mask_lidar, mask_camera; found ", names, ")");
   }
   Occ3DLabels l;
-  l.semantics = occ_member(z, dir, path, "semantics", kOccFree);
+  l.semantics = occ_member(z, dir, path, "semantics", occ::kFree);
   if (with_masks) {
     l.mask_lidar = occ_member(z, dir, path, "mask_lidar", 1);
     l.mask_camera = occ_member(z, dir, path, "mask_camera", 1);
@@ -443,11 +443,11 @@ Occ3DLabels read_occ3d_labels(const std::string& path, bool with_masks) {
 }
 
 void write_occ3d_labels(const std::string& path, const std::vector<uint8_t>& semantics, bool deflate) {
-  SW_CHECK(static_cast<int64_t>(semantics.size()) == kOccVoxels, "write_occ3d_labels: ", semantics.size(),
-           " values, expected ", kOccVoxels);
+  SW_CHECK(static_cast<int64_t>(semantics.size()) == occ::kGridVoxels, "write_occ3d_labels: ", semantics.size(),
+           " values, expected ", occ::kGridVoxels);
   NpyArray s;
   s.descr = "|u1";
-  s.shape = {kOccX, kOccY, kOccZ};
+  s.shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
   s.data = semantics;
   NpyArray m = s;
   std::fill(m.data.begin(), m.data.end(), 1);

@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/occ_labels.h"
+
 namespace sw {
 
 /// One array: raw little-endian C-order bytes plus its header fields.
@@ -47,12 +49,9 @@ NpyArray read_npy_member(const std::string& path, const std::string& name);
 void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
                bool deflate = true);
 
-constexpr int kOccX = 200, kOccY = 200, kOccZ = 16;
-constexpr int64_t kOccVoxels = int64_t(kOccX) * kOccY * kOccZ;
-constexpr uint8_t kOccFree = 17;
 
 /// An Occ3D-nuScenes labels.npz frame (docs/data-eval.md §4).
-/// Each vector holds kOccVoxels values in [x][y][z] C order.
+/// Each vector holds occ::kGridVoxels values in [x][y][z] C order.
 struct Occ3DLabels {
   std::vector<uint8_t> semantics;    ///< 0..16 classes, 17 free
   std::vector<uint8_t> mask_lidar;   ///< 0/1 (loaded, unused by the model)

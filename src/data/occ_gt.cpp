@@ -11,13 +11,13 @@ namespace sw {
 namespace {
 
 void check_grid(const torch::Tensor& semantics, const char* who) {
-  SW_CHECK(semantics.dim() == 3 && semantics.size(0) == kOccX && semantics.size(1) == kOccY &&
-               semantics.size(2) == kOccZ && semantics.scalar_type() == torch::kUInt8,
+  SW_CHECK(semantics.dim() == 3 && semantics.size(0) == occ::kGridX && semantics.size(1) == occ::kGridY &&
+               semantics.size(2) == occ::kGridZ && semantics.scalar_type() == torch::kUInt8,
            who, ": expected a (200, 200, 16) uint8 grid, got ", semantics.sizes(), " ", semantics.dtype());
 }
 
 void check_stack(const torch::Tensor& occ, const torch::Tensor& fut2cur, const char* who) {
-  SW_CHECK(occ.dim() == 4 && occ.size(1) == kOccX && occ.size(2) == kOccY && occ.size(3) == kOccZ &&
+  SW_CHECK(occ.dim() == 4 && occ.size(1) == occ::kGridX && occ.size(2) == occ::kGridY && occ.size(3) == occ::kGridZ &&
                occ.scalar_type() == torch::kUInt8,
            who, ": occ must be (F+1, 200, 200, 16) uint8, got ", occ.sizes());
   const int64_t F = occ.size(0) - 1;
@@ -28,9 +28,9 @@ void check_stack(const torch::Tensor& occ, const torch::Tensor& fut2cur, const c
 /// Voxel-centre coordinates of the 200 x 200 x 16 grid, computed once with the tensor operations of the reference
 /// ((i + 0.5) * 0.4 + lo, each step rounded to float32), so that the table lookups below give the same bits.
 struct OccCentres {
-  std::array<float, kOccX> x;
-  std::array<float, kOccY> y;
-  std::array<float, kOccZ> z;
+  std::array<float, occ::kGridX> x;
+  std::array<float, occ::kGridY> y;
+  std::array<float, occ::kGridZ> z;
 };
 
 const OccCentres& occ_centres() {
@@ -40,15 +40,15 @@ const OccCentres& occ_centres() {
       torch::Tensor v = (torch::arange(n, torch::kLong).to(torch::kFloat) + 0.5f) * 0.4f + torch::tensor({lo});
       std::memcpy(dst, v.data_ptr<float>(), sizeof(float) * static_cast<size_t>(n));
     };
-    fill(r.x.data(), kOccX, -40.f);
-    fill(r.y.data(), kOccY, -40.f);
-    fill(r.z.data(), kOccZ, -1.f);
+    fill(r.x.data(), occ::kGridX, -40.f);
+    fill(r.y.data(), occ::kGridY, -40.f);
+    fill(r.z.data(), occ::kGridZ, -1.f);
     return r;
   }();
   return c;
 }
 
-constexpr uint64_t kFreeWord = 0x0101010101010101ULL * kOccFree;  // eight free voxels
+constexpr uint64_t kFreeWord = 0x0101010101010101ULL * occ::kFree;  // eight free voxels
 
 bool all_free(const uint8_t* p) {
   uint64_t w;
@@ -112,7 +112,7 @@ OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor
   const int64_t S = static_cast<int64_t>(frames.size()), F = S - 1;
   constexpr int64_t nvox = int64_t(kStackX) * kStackY * kStackZ;
   static_assert(nvox % 8 == 0, "the free-word scan reads eight voxels at a time");
-  std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
+  std::vector<uint8_t> sem(static_cast<size_t>(nvox), occ::kFree);
   std::vector<Mask> stamp(static_cast<size_t>(nvox), Mask{0});
   const torch::Tensor f2c = fut2cur.to(torch::kFloat).contiguous();
 
@@ -137,7 +137,7 @@ OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor
   for (int64_t w = 0; w < nvox; w += 8) {
     if (all_free(sp + w)) continue;
     for (int64_t lin = w; lin < w + 8; ++lin) {
-      if (sp[lin] == kOccFree) continue;
+      if (sp[lin] == occ::kFree) continue;
       const std::array<float, 3> xyz = stack_centre(lin);
       const Mask m = stamp[static_cast<size_t>(lin)];
       if (temporal_filter && !keep_stacked(xyz[0], m & 1u, S > 1 && (m & 2u), S > 2 && (m & 4u))) continue;
@@ -152,9 +152,11 @@ OccPoints stack_frames(const std::vector<OccPoints>& frames, const torch::Tensor
 }  // namespace
 
 torch::Tensor occ_to_tensor(const Occ3DLabels& l) {
-  SW_CHECK(static_cast<int64_t>(l.semantics.size()) == kOccVoxels, "occ_to_tensor: ", l.semantics.size(),
-           " voxels, expected ", kOccVoxels);
-  return torch::from_blob(const_cast<uint8_t*>(l.semantics.data()), {kOccX, kOccY, kOccZ}, torch::kUInt8).clone();
+  SW_CHECK(static_cast<int64_t>(l.semantics.size()) == occ::kGridVoxels, "occ_to_tensor: ", l.semantics.size(),
+           " voxels, expected ", occ::kGridVoxels);
+  return torch::from_blob(const_cast<uint8_t*>(l.semantics.data()), {occ::kGridX, occ::kGridY, occ::kGridZ},
+                          torch::kUInt8)
+      .clone();
 }
 
 OccPoints occ_points(const torch::Tensor& semantics) {
@@ -162,20 +164,20 @@ OccPoints occ_points(const torch::Tensor& semantics) {
   const torch::Tensor sem = semantics.contiguous();
   const uint8_t* s = sem.data_ptr<uint8_t>();
   int64_t n = 0;
-  for (int64_t v = 0; v < kOccVoxels; ++v) n += s[v] != kOccFree;
+  for (int64_t v = 0; v < occ::kGridVoxels; ++v) n += s[v] != occ::kFree;
   OccPoints out;
   out.points = torch::empty({n, 3}, torch::kFloat);
   out.labels = torch::empty({n}, torch::kLong);
   float* pp = out.points.data_ptr<float>();
   int64_t* lp = out.labels.data_ptr<int64_t>();
   const OccCentres& c = occ_centres();
-  static_assert(kOccZ == 16, "a column is two free words");
-  for (int i = 0; i < kOccX; ++i)
-    for (int j = 0; j < kOccY; ++j) {
-      const uint8_t* col = s + (int64_t(i) * kOccY + j) * kOccZ;
+  static_assert(occ::kGridZ == 16, "a column is two free words");
+  for (int i = 0; i < occ::kGridX; ++i)
+    for (int j = 0; j < occ::kGridY; ++j) {
+      const uint8_t* col = s + (int64_t(i) * occ::kGridY + j) * occ::kGridZ;
       if (all_free(col) && all_free(col + 8)) continue;
-      for (int k = 0; k < kOccZ; ++k) {
-        if (col[k] == kOccFree) continue;
+      for (int k = 0; k < occ::kGridZ; ++k) {
+        if (col[k] == occ::kFree) continue;
         *pp++ = c.x[static_cast<size_t>(i)];
         *pp++ = c.y[static_cast<size_t>(j)];
         *pp++ = c.z[static_cast<size_t>(k)];
@@ -214,9 +216,10 @@ namespace reference {
 OccPoints occ_points(const torch::Tensor& semantics) {
   check_grid(semantics, "reference::occ_points");
   torch::Tensor sem = semantics.contiguous();
-  torch::Tensor nz = (sem != static_cast<int64_t>(kOccFree)).nonzero();  // (N, 3) int64, C order
+  torch::Tensor nz = (sem != static_cast<int64_t>(occ::kFree)).nonzero();  // (N, 3) int64, C order
   OccPoints out;
-  out.labels = sem.view({-1}).index({(nz.select(1, 0) * kOccY + nz.select(1, 1)) * kOccZ + nz.select(1, 2)})
+  out.labels = sem.view({-1})
+                   .index({(nz.select(1, 0) * occ::kGridY + nz.select(1, 1)) * occ::kGridZ + nz.select(1, 2)})
                    .to(torch::kLong);
   torch::Tensor lo = torch::tensor({-40.f, -40.f, -1.f});
   out.points = (nz.to(torch::kFloat) + 0.5f) * 0.4f + lo;
@@ -227,7 +230,7 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   check_stack(occ, fut2cur, "reference::stacked_gt");
   const int64_t F = occ.size(0) - 1, S = F + 1;
   const int64_t nvox = int64_t(kStackX) * kStackY * kStackZ;
-  std::vector<uint8_t> sem(static_cast<size_t>(nvox), kOccFree);
+  std::vector<uint8_t> sem(static_cast<size_t>(nvox), occ::kFree);
   std::vector<uint8_t> stamp(static_cast<size_t>(nvox * S), 0);
   torch::Tensor f2c = fut2cur.to(torch::kFloat).contiguous();
 
@@ -248,7 +251,7 @@ OccPoints stacked_gt(const torch::Tensor& occ, const torch::Tensor& fut2cur, boo
   std::vector<int64_t> labels;
   std::vector<uint8_t> stamps;
   for (int64_t lin = 0; lin < nvox; ++lin) {
-    if (sem[static_cast<size_t>(lin)] == kOccFree) continue;
+    if (sem[static_cast<size_t>(lin)] == occ::kFree) continue;
     const std::array<float, 3> xyz = stack_centre(lin);
     const uint8_t* st = &stamp[static_cast<size_t>(lin * S)];
     if (temporal_filter && !keep_stacked(xyz[0], st[0], S > 1 && st[1], S > 2 && st[2])) continue;

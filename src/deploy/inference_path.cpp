@@ -1,8 +1,8 @@
 #include "deploy/inference_path.h"
 
 #include "core/error.h"
-#include "train/checkpoint.h"
-#include "train/tass.h"
+#include "io/checkpoint_file.h"
+#include "models/tass.h"
 
 namespace sw {
 
@@ -28,8 +28,7 @@ torch::Device parse_device(const std::string& name) {
 InferenceSettings inference_settings(SparseWorld& model, const Config& cfg) {
   InferenceSettings s;
   // as evaluate_model(): stamps recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
-  std::vector<int64_t> caps{cfg.model.num_query};
-  for (auto k : cfg.model.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = cfg.model.stamp_capacities();
   TemporalScheduler sched(cfg.train.scheduling, caps);
   sched.counts().copy_(model->num_stamps_all.to(torch::kCPU));
   s.stamps = stamps_tensor(sched.assign(), torch::kCPU);

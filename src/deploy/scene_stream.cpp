@@ -138,7 +138,7 @@ void write_sample_outputs(const std::string& out_dir, const StreamSampleResult& 
     const fs::path dir = fs::path(out_dir) / "predictions" / std::to_string(k);
     fs::create_directories(dir);
     const auto g = occ[k].contiguous();
-    SW_CHECK(g.numel() == kOccVoxels, "infer: grid of ", g.sizes(), " is not 200 x 200 x 16");
+    SW_CHECK(g.numel() == occ::kGridVoxels, "infer: grid of ", g.sizes(), " is not 200 x 200 x 16");
     std::vector<uint8_t> sem(g.data_ptr<uint8_t>(), g.data_ptr<uint8_t>() + g.numel());
     write_occ3d_labels((dir / (r.token + ".npz")).string(), sem);
   }

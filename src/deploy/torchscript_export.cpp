@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/version.h"
 #include "core/torch_compat.h"
 
 namespace sw {
@@ -154,7 +155,7 @@ std::string input_contract_json(const Config& cfg, const InferenceSettings& s, c
      << "  \"config_hash\": \"" << config_hash(cfg) << "\",\n"
      << "  \"checkpoint\": \"" << json_escape(o.checkpoint) << "\",\n"
      << "  \"libtorch\": \"" << compat::torch_version() << "\",\n"
-     << "  \"sparseworld\": \"" << SW_VERSION << "\"\n"
+     << "  \"sparseworld\": \"" << sw::version() << "\"\n"
      << "}\n";
   return js.str();
 }

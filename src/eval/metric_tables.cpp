@@ -106,7 +106,7 @@ Table occ_table(const ForecastOccEvaluator& ev, bool csv_names, const std::vecto
            [](const ForecastOccEvaluator& e) { return e.average_miou(); });
   add_rows("IoU", "iou", [](const OccConfusion& c) { return c.geometric_iou(); },
            [](const ForecastOccEvaluator& e) { return e.average_iou(); });
-  const auto& names = occ_class_names();
+  const auto& names = occ::kLabelNames;
   const int64_t nsem = ev.at(ev.offsets()[0]).num_classes() - 1;
   for (int64_t c = 0; c < nsem; ++c) {
     double s = 0;
@@ -116,7 +116,7 @@ Table occ_table(const ForecastOccEvaluator& ev, bool csv_names, const std::vecto
         s += ev.at(o).per_class_iou()[static_cast<size_t>(c)];
         ++n;
       }
-    const std::string name = c < kOccNumClasses ? names[static_cast<size_t>(c)] : "class_" + std::to_string(c);
+    const std::string name = c < occ::kNumLabels ? names[static_cast<size_t>(c)] : "class_" + std::to_string(c);
     add_row(csv_names ? "iou_" + name : name,
             [c](const OccConfusion& a) { return a.per_class_iou()[static_cast<size_t>(c)]; },
             n ? s / n : std::nan(""));

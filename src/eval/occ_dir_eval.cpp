@@ -70,26 +70,27 @@ OccHorizonFolders find_horizon_folders(const std::string& pred_dir) {
 torch::Tensor read_prediction_npz(const std::string& path) {
   const NpyArray a = read_npy_member(path, "semantics");
   const std::string what = path + " member 'semantics'";
-  SW_CHECK_DATA(a.shape == std::vector<int64_t>({kOccX, kOccY, kOccZ}), what, ": expected shape (200, 200, 16), got ",
-                a.shape_str());
+  SW_CHECK_DATA(a.shape == std::vector<int64_t>({occ::kGridX, occ::kGridY, occ::kGridZ}), what,
+                ": expected shape (200, 200, 16), got ", a.shape_str());
   SW_CHECK_DATA(!a.fortran_order, what, ": Fortran-order arrays are not accepted (expected C order)");
   torch::ScalarType st;
   if (a.descr == "|u1") st = torch::kUInt8;
   else if (a.descr == "<i4") st = torch::kInt32;
   else if (a.descr == "<i8") st = torch::kInt64;
   else SW_THROW(DataError, what, ": dtype '", a.descr, "' is not an integer label type (|u1, <i4 or <i8)");
-  SW_CHECK_DATA(a.data.size() == static_cast<size_t>(kOccVoxels) * torch::elementSize(st), what, ": ",
-                a.data.size(), " data bytes for ", kOccVoxels, " voxels of ", a.descr);
-  torch::Tensor t = torch::empty({kOccX, kOccY, kOccZ}, st);
+  SW_CHECK_DATA(a.data.size() == static_cast<size_t>(occ::kGridVoxels) * torch::elementSize(st), what, ": ",
+                a.data.size(), " data bytes for ", occ::kGridVoxels, " voxels of ", a.descr);
+  torch::Tensor t = torch::empty({occ::kGridX, occ::kGridY, occ::kGridZ}, st);
   std::memcpy(t.data_ptr(), a.data.data(), a.data.size());
   const int64_t lo = t.min().item<int64_t>(), hi = t.max().item<int64_t>();
-  SW_CHECK_DATA(lo >= 0 && hi <= kOccFree, what, ": labels must be in 0..17 (17 = free), found ", lo, " .. ", hi);
+  SW_CHECK_DATA(lo >= 0 && hi <= occ::kFree, what, ": labels must be in 0..17 (17 = free), found ", lo, " .. ", hi);
   return t.to(torch::kUInt8);
 }
 
 namespace {
 torch::Tensor to_tensor(const std::vector<uint8_t>& v) {
-  return torch::from_blob(const_cast<uint8_t*>(v.data()), {kOccX, kOccY, kOccZ}, torch::kUInt8).clone();
+  return torch::from_blob(const_cast<uint8_t*>(v.data()), {occ::kGridX, occ::kGridY, occ::kGridZ}, torch::kUInt8)
+      .clone();
 }
 
 torch::Tensor mask_of(const Occ3DLabels& gt, const std::string& mask) {
@@ -165,8 +166,8 @@ std::string occ_result_json(const OccDirEvalResult& r) {
   os << "  \"miou\": " << json_number(100 * r.confusion.miou()) << ",\n";
   os << "  \"iou\": " << json_number(100 * r.confusion.geometric_iou()) << ",\n";
   os << "  \"per_class_iou\": {";
-  for (int64_t c = 0; c < kOccNumClasses - 1; ++c)
-    os << (c ? ", " : "") << json_string(occ_class_names()[static_cast<size_t>(c)]) << ": "
+  for (int64_t c = 0; c < occ::kNumLabels - 1; ++c)
+    os << (c ? ", " : "") << json_string(occ::kLabelNames[static_cast<size_t>(c)]) << ": "
        << json_number(100 * iou[static_cast<size_t>(c)]);
   os << "},\n";
   os << "  \"num_samples\": " << r.confusion.num_samples() << ",\n";
@@ -255,8 +256,8 @@ std::string occ_horizons_json(const OccHorizonsResult& r) {
     const auto iou = c.per_class_iou();
     os << (first ? "\n" : ",\n") << "    " << json_string(horizon_key(k)) << ": {\"offset\": " << k
        << ", \"miou\": " << pct(c.miou()) << ", \"iou\": " << pct(c.geometric_iou()) << ", \"per_class_iou\": {";
-    for (int64_t cl = 0; cl < kOccNumClasses - 1; ++cl)
-      os << (cl ? ", " : "") << json_string(occ_class_names()[static_cast<size_t>(cl)]) << ": "
+    for (int64_t cl = 0; cl < occ::kNumLabels - 1; ++cl)
+      os << (cl ? ", " : "") << json_string(occ::kLabelNames[static_cast<size_t>(cl)]) << ": "
          << pct(iou[static_cast<size_t>(cl)]);
     os << "}, \"num_samples\": " << c.num_samples() << ", \"num_pred\": " << r.num_pred.at(k)
        << ", \"num_past_scene_end\": " << r.past_scene_end.at(k) << "}";

@@ -9,14 +9,6 @@
 
 namespace sw {
 
-const std::array<const char*, kOccNumClasses>& occ_class_names() {
-  static const std::array<const char*, kOccNumClasses> names = {
-      "others",      "barrier",     "bicycle",    "bus",          "car",    "construction_vehicle",
-      "motorcycle",  "pedestrian",  "traffic_cone", "trailer",    "truck",  "driveable_surface",
-      "other_flat",  "sidewalk",    "terrain",    "manmade",      "vegetation", "free"};
-  return names;
-}
-
 OccConfusion::OccConfusion(int64_t num_classes) : n_(num_classes) {
   SW_CHECK(num_classes >= 2, "OccConfusion: needs at least 2 labels (one semantic + free), got ", num_classes);
   hist_.assign(static_cast<size_t>(n_ * n_), 0);

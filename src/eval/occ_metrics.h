@@ -10,18 +10,16 @@
 #include <string>
 #include <vector>
 
+#include "core/occ_labels.h"
+
 namespace sw {
 
-constexpr int64_t kOccNumClasses = 18;  ///< 0..16 semantic + 17 free
-constexpr int64_t kOccFreeLabel = 17;
 
-/// Occ3D class names, index = label id (17 = "free").
-const std::array<const char*, kOccNumClasses>& occ_class_names();
 
 class OccConfusion {
  public:
   /// num_classes includes free, which is the last label (num_classes - 1).
-  explicit OccConfusion(int64_t num_classes = kOccNumClasses);
+  explicit OccConfusion(int64_t num_classes = occ::kNumLabels);
 
   /// Add one sample. gt, pred: same shape (e.g. (200, 200, 16)), any integer dtype, values in
   /// [0, num_classes); mask (optional, same shape): only voxels with mask != 0 are counted. Tensors may live on
@@ -61,7 +59,7 @@ class OccConfusion {
 /// One confusion accumulator per horizon; horizon h is the key-frame offset (0, 2, 4, 6 = 0, 1, 2, 3 s).
 class ForecastOccEvaluator {
  public:
-  explicit ForecastOccEvaluator(std::vector<int64_t> offsets = {0, 2, 4, 6}, int64_t num_classes = kOccNumClasses);
+  explicit ForecastOccEvaluator(std::vector<int64_t> offsets = {0, 2, 4, 6}, int64_t num_classes = occ::kNumLabels);
 
   const std::vector<int64_t>& offsets() const { return offsets_; }
   /// Index of `offset` in offsets(); throws Error when it is not evaluated.

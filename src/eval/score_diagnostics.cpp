@@ -45,14 +45,10 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   const torch::Tensor above = max_score > thr.index_select(0, arg);
 
   // the GT label of the voxel each point falls in (free outside the grid), with the voxelisation's index rule
-  const auto pmin = torch::tensor({static_cast<float>(vox_.pc_range[0]), static_cast<float>(vox_.pc_range[1]),
-                                   static_cast<float>(vox_.pc_range[2])}).to(logits.device());
-  const torch::Tensor idx =
-      torch::div(pts_m.reshape({-1, 3}) - pmin, static_cast<float>(vox_.voxel_size), "floor").to(torch::kLong);
-  const auto hi = torch::tensor({dims[0], dims[1], dims[2]}, torch::kLong).to(logits.device());
-  const torch::Tensor inside = idx.ge(0).logical_and(idx.lt(hi)).all(-1);
-  const torch::Tensor flat = (idx.select(1, 0) * (dims[1] * dims[2]) + idx.select(1, 1) * dims[2] + idx.select(1, 2))
-                                 .clamp(0, dims[0] * dims[1] * dims[2] - 1);
+  const int64_t nvox = dims[0] * dims[1] * dims[2];
+  const torch::Tensor row = voxel_rows(pts_m.reshape({-1, 3}), vox_);
+  const torch::Tensor inside = row.lt(nvox);
+  const torch::Tensor flat = row.clamp_max(nvox - 1);
   const torch::Tensor gt_flat = gt.to(logits.device()).reshape({-1}).to(torch::kLong);
   const torch::Tensor label = torch::where(inside, gt_flat.index_select(0, flat), torch::full_like(flat, c));
   const torch::Tensor on_occ = label.lt(c);
@@ -103,7 +99,7 @@ std::map<std::string, double> ScoreDiagnostics::scalars(const std::string& prefi
     out[p + "max_score_p50"] = g.quantile(0.5);
     out[p + "max_score_p90"] = g.quantile(0.9);
   }
-  const auto& names = occ_class_names();
+  const auto& names = occ::kLabelNames;
   for (size_t k = 0; k < classes_.size() && k < names.size(); ++k) {
     const ClassRow& r = classes_[k];
     if (r.points == 0) continue;

@@ -127,6 +127,17 @@ torch::Tensor point_keep_mask(const torch::Tensor& scores, const torch::Tensor& 
   return (dist < ctr_dist_thr).logical_and(max_score > thr.index_select(0, arg.flatten()).view_as(max_score));
 }
 
+torch::Tensor voxel_rows(const torch::Tensor& points_m, const VoxelizeOptions& opts) {
+  SW_CHECK(points_m.dim() == 2 && points_m.size(1) == 3, "voxel_rows: expected points (P, 3), got ", points_m.sizes());
+  const auto dims = opts.grid_dims();
+  const VoxelConstants& k = constants_for(opts, points_m.device());
+  const torch::Tensor idx =
+      torch::div(points_m.to(torch::kFloat32) - k.pmin, k.vs, "floor").to(torch::kLong);  // (P, 3)
+  const torch::Tensor inside = idx.ge(0).logical_and(idx.lt(k.hi)).all(-1);               // (P,)
+  const torch::Tensor v = idx.select(1, 0) * (dims[1] * dims[2]) + idx.select(1, 1) * dims[2] + idx.select(1, 2);
+  return torch::where(inside, v, torch::full_like(v, dims[0] * dims[1] * dims[2]));
+}
+
 torch::Tensor scatter_max_voxels(const torch::Tensor& points_m, const torch::Tensor& scores,
                                  const VoxelizeOptions& opts, const torch::Tensor& keep) {
   SW_CHECK(points_m.dim() == 2 && points_m.size(1) == 3 && scores.dim() == 2 && scores.size(0) == points_m.size(0),
@@ -134,21 +145,16 @@ torch::Tensor scatter_max_voxels(const torch::Tensor& points_m, const torch::Ten
            scores.sizes());
   const auto dims = opts.grid_dims();
   const int64_t c = scores.size(1);
+  const int64_t nvox = dims[0] * dims[1] * dims[2];
   const auto fopt = torch::TensorOptions().dtype(torch::kFloat32).device(points_m.device());
-  const VoxelConstants& k = constants_for(opts, points_m.device());
-  const torch::Tensor idx = torch::div(points_m.to(torch::kFloat32) - k.pmin, k.vs, "floor").to(torch::kLong);  // (P, 3)
-  const torch::Tensor& hi = k.hi;
-  torch::Tensor inside = idx.ge(0).logical_and(idx.lt(hi)).all(-1);  // (P,)
+  // Dropped and out-of-range points go to an extra dump row that is cut off afterwards: no boolean
+  // compaction (host sync) needed.
+  torch::Tensor row = voxel_rows(points_m, opts);
   if (keep.defined()) {
     SW_CHECK(keep.dim() == 1 && keep.size(0) == points_m.size(0), "scatter_max_voxels: keep mask ", keep.sizes(),
              " for ", points_m.size(0), " points");
-    inside = inside.logical_and(keep.to(torch::kBool));
+    row = torch::where(keep.to(torch::kBool), row, torch::full_like(row, nvox));
   }
-  const torch::Tensor v = idx.select(1, 0) * (dims[1] * dims[2]) + idx.select(1, 1) * dims[2] + idx.select(1, 2);
-  // Dropped and out-of-range points go to an extra dump row that is cut off afterwards: no boolean
-  // compaction (host sync) needed.
-  const int64_t nvox = dims[0] * dims[1] * dims[2];
-  const torch::Tensor row = torch::where(inside, v, torch::full_like(v, nvox));
   torch::Tensor occ = torch::zeros({nvox + 1, c}, fopt);
   // amax with include_self over a zero volume == per-voxel max, since scores are probabilities (>= 0)
   occ = occ.scatter_reduce(0, row.unsqueeze(1).expand({row.size(0), c}), scores.to(torch::kFloat32), "amax",

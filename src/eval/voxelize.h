@@ -66,6 +66,11 @@ torch::Tensor decode_points(const torch::Tensor& points_norm, const std::array<d
 torch::Tensor point_keep_mask(const torch::Tensor& scores, const torch::Tensor& points_m, const torch::Tensor& thr,
                               double ctr_dist_thr);
 
+/// Step 4's voxel of each point (P, 3) metres: (P,) int64 row-major index x * (Y * Z) + y * Z + z, per axis
+/// floor((p - p_min) / voxel_size) in float32 (as `//`); X * Y * Z (one past the grid: the dump row) for a point
+/// outside [0, dims) on any axis. The one index rule of the voxelisation and of eval's score diagnostics.
+torch::Tensor voxel_rows(const torch::Tensor& points_m, const VoxelizeOptions& opts);
+
 /// Step 4: scatter points (P, 3) metres with scores (P, C) into a dense (X, Y, Z, C) float32 volume, taking the
 /// per-voxel per-class max; index = floor((p - p_min) / voxel_size) (float32 floor division, as `//`), points
 /// outside [0, dims) on any axis dropped, empty voxels all 0. `keep` (P,) bool, optional: points with false are

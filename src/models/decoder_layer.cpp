@@ -46,7 +46,7 @@ DecoderLayerImpl::DecoderLayerImpl(const ModelConfig& cfg, int64_t r_in, int64_t
   cls_branch = register_module(
       "cls_branch", nn::Sequential(nn::Linear(d, d), nn::LayerNorm(nn::LayerNormOptions({d})), nn::ReLU(),
                                    nn::Linear(d, d), nn::LayerNorm(nn::LayerNormOptions({d})), nn::ReLU(),
-                                   nn::Linear(d, kNumClasses * r_out)));
+                                   nn::Linear(d, occ::kNumClasses * r_out)));
   reg_branch = register_module("reg_branch", nn::Sequential(nn::Linear(d, d), nn::ReLU(), nn::Linear(d, d),
                                                             nn::ReLU(), nn::Linear(d, 3 * r_out)));
   torch::NoGradGuard ng;
@@ -65,7 +65,7 @@ DecoderLayerOutput DecoderLayerImpl::forward(const torch::Tensor& points, torch:
   x = norm3(ffn(x));                                                   // 4.5
   DecoderLayerOutput out;
   out.x = x;
-  out.logits = cls_branch->forward(x).view({b, n, r_out_, kNumClasses});
+  out.logits = cls_branch->forward(x).view({b, n, r_out_, occ::kNumClasses});
   const auto delta = reg_scale_ * reg_branch->forward(x).view({b, n, r_out_, 3});  // metres
   out.points = normalise_points(denormalise_points(points, pc_range_).mean(2, true) + delta, pc_range_);
   return out;

@@ -6,6 +6,7 @@
 
 #include <vector>
 
+#include "core/occ_labels.h"
 #include "models/adaptive_mixing.h"
 #include "models/model_config.h"
 #include "models/sampling.h"
@@ -13,7 +14,6 @@
 
 namespace sw {
 
-constexpr int64_t kNumClasses = 17;                 ///< Occ3D classes 0..16 predicted (17 = free never)
 constexpr double kClsBiasInit = -4.59511985013459;  ///< -log((1 - 0.01) / 0.01), docs/model.md §4.6
 
 /// A Sequential with a concrete forward, so it can be nested inside another Sequential.

@@ -142,6 +142,12 @@ struct ModelConfig {
     for (auto k : num_fu_query) n += k;
     return n;
   }
+  /// Queries per stamp, [num_query, num_fu_query...]: the TASS bucket sizes (docs/model.md §7.3).
+  std::vector<int64_t> stamp_capacities() const {
+    std::vector<int64_t> caps{num_query};
+    caps.insert(caps.end(), num_fu_query.begin(), num_fu_query.end());
+    return caps;
+  }
 };
 
 }  // namespace sw

@@ -67,7 +67,7 @@ SparseWorldImpl::SparseWorldImpl(const ModelConfig& cfg, int64_t image_h, int64_
   position_encoder = register_module("position_encoder", make_position_encoder(4 * r, d));
   reg_branch = register_module("reg_branch", mlp3(d, d, d, 3 * r));
   vel_branch = register_module("vel_branch", mlp3(d, d, d, 2 * r));
-  cls_branch = register_module("cls_branch", mlp3(d, d, d, kNumClasses * r));
+  cls_branch = register_module("cls_branch", mlp3(d, d, d, occ::kNumClasses * r));
   points_scale_branch = register_module("points_scale_branch", mlp3(d, 64, 32, 3));
   traj_head = register_module("traj_head", nn::Sequential(nn::Linear(d, 2 * d), nn::Softplus(), nn::Linear(2 * d, 2)));
   {

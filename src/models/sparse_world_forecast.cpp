@@ -78,7 +78,7 @@ void SparseWorldImpl::forecast(const SparseWorldInputs& in, SparseWorldOutput& o
     if (cfg_.pe_4d) qf = qf + position_encoder->forward(torch::cat({pf, theta}, -1).flatten(2, 3));
     // 5. regression-guided migration
     auto delta = cfg_.reg_scale * reg_branch->forward(qf).view({b, m, r, 3});
-    const auto logits = cls_branch->forward(qf).view({b, m, r, kNumClasses});
+    const auto logits = cls_branch->forward(qf).view({b, m, r, occ::kNumClasses});
     if (cfg_.velocity_term) {
       const auto vel = vel_branch->forward(qf).view({b, m, r, 2});
       const auto label = logits.argmax(-1, true);

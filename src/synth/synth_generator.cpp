@@ -200,12 +200,13 @@ std::vector<uint8_t> sample_picture(const SampleRender& s, int* width, int* heig
   const int x0 = (*width - bev) / 2, y0 = 2 * H + 8;
   for (int r = 0; r < bev; ++r)
     for (int c = 0; c < bev; ++c) {
-      int i = kOccX - 1 - r * kOccX / bev, j = kOccY - 1 - c * kOccY / bev;  // x forward = up, y left = left
+      int i = occ::kGridX - 1 - r * occ::kGridX / bev,
+          j = occ::kGridY - 1 - c * occ::kGridY / bev;  // x forward = up, y left = left
       Vec3 col(0, 0, 0);
-      for (int k = kOccZ - 1; k >= 0; --k) {
+      for (int k = occ::kGridZ - 1; k >= 0; --k) {
         int cls = s.gt.semantics[occ_index(i, j, k)];
-        if (cls != kFree) {
-          col = class_albedo()[size_t(cls)] * (0.6 + 0.4 * k / (kOccZ - 1.0));
+        if (cls != occ::kFree) {
+          col = class_albedo()[size_t(cls)] * (0.6 + 0.4 * k / (occ::kGridZ - 1.0));
           break;
         }
       }
@@ -440,7 +441,7 @@ SynthStats write_world(const SynthOptions& opt) {
               }
               write_bytes((fs::path(opt.out) / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
             }
-            std::vector<int64_t> shape = {kOccX, kOccY, kOccZ};
+            std::vector<int64_t> shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
             write_bytes((fs::path(opt.out) / "gts" / scene_name(s) / sample_token(s, k) / "labels.npz").string(),
                         npz_bytes({{"semantics", shape, &r.gt.semantics},
                                    {"mask_lidar", shape, &r.gt.mask_lidar},

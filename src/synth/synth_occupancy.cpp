@@ -8,15 +8,15 @@ namespace sw::synth {
 
 OccupancyGT voxelize(const SceneIndex& index, const World& world, const Pose& ego2world) {
   OccupancyGT gt;
-  const size_t n = size_t(kOccX) * kOccY * kOccZ;
-  gt.semantics.assign(n, uint8_t(kFree));
+  const size_t n = size_t(occ::kGridX) * occ::kGridY * occ::kGridZ;
+  gt.semantics.assign(n, uint8_t(occ::kFree));
   gt.mask_lidar.assign(n, 0);
   gt.mask_camera.assign(n, 0);
   const auto& prims = index.prims();
   std::vector<uint32_t> cand;
   static const double kSub[2] = {-0.1, 0.1};
-  for (int i = 0; i < kOccX; ++i) {
-    for (int j = 0; j < kOccY; ++j) {
+  for (int i = 0; i < occ::kGridX; ++i) {
+    for (int j = 0; j < occ::kGridY; ++j) {
       Vec3 c = voxel_centre(i, j, 0);
       // candidates: primitives listed in the cells of the four sub-sample columns
       cand.clear();
@@ -30,9 +30,9 @@ OccupancyGT voxelize(const SceneIndex& index, const World& world, const Pose& eg
       std::sort(cand.begin(), cand.end());
       cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
       Vec3 cw = ego2world.apply({c.x, c.y, 0});
-      for (int k = 0; k < kOccZ; ++k) {
+      for (int k = 0; k < occ::kGridZ; ++k) {
         double z = kOccZMin + kVoxel * (k + 0.5);
-        int label = kFree;
+        int label = occ::kFree;
         for (uint32_t pi : cand) {
           const Primitive& p = prims[pi];
           if (z + 0.1 < p.zmin || z - 0.1 > p.zmax) continue;
@@ -45,7 +45,7 @@ OccupancyGT voxelize(const SceneIndex& index, const World& world, const Pose& eg
             break;
           }
         }
-        if (label == kFree && k == 2) label = world.roads.ground_class(cw.x, cw.y, world.seed);
+        if (label == occ::kFree && k == 2) label = world.roads.ground_class(cw.x, cw.y, world.seed);
         gt.semantics[occ_index(i, j, k)] = uint8_t(label);
       }
     }
@@ -62,12 +62,12 @@ void camera_visibility(const std::vector<Camera>& cams, const std::vector<Camera
   };
   std::vector<Proj> P;
   for (size_t c = 0; c < cams.size(); ++c) P.push_back({cams[c].sensor2ego.R.transposed(), cams[c].sensor2ego.t, &cams[c], &images[c]});
-  for (int i = 0; i < kOccX; ++i)
-    for (int j = 0; j < kOccY; ++j)
-      for (int k = 0; k < kOccZ; ++k) {
+  for (int i = 0; i < occ::kGridX; ++i)
+    for (int j = 0; j < occ::kGridY; ++j)
+      for (int k = 0; k < occ::kGridZ; ++k) {
         Vec3 p = voxel_centre(i, j, k);
         size_t idx = occ_index(i, j, k);
-        bool occupied = gt->semantics[idx] != kFree;
+        bool occupied = gt->semantics[idx] != occ::kFree;
         for (const Proj& pr : P) {
           Vec3 q = pr.Rt * (p - pr.t);
           if (q.z <= 0.1) continue;
@@ -86,7 +86,7 @@ void camera_visibility(const std::vector<Camera>& cams, const std::vector<Camera
 void lidar_visibility(const std::vector<LidarPoint>& points, OccupancyGT* gt) {
   const Vec3 o_ego = lidar_to_ego().t;
   const double g0[3] = {(o_ego.x - kOccXMin) / kVoxel, (o_ego.y - kOccYMin) / kVoxel, (o_ego.z - kOccZMin) / kVoxel};
-  const int dims[3] = {kOccX, kOccY, kOccZ};
+  const int dims[3] = {occ::kGridX, occ::kGridY, occ::kGridZ};
   for (const LidarPoint& lp : points) {
     const double g1[3] = {(lp.p_ego.x - kOccXMin) / kVoxel, (lp.p_ego.y - kOccYMin) / kVoxel,
                           (lp.p_ego.z - kOccZMin) / kVoxel};

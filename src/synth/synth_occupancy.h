@@ -5,14 +5,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/occ_labels.h"
 #include "synth/synth_render.h"
 
 namespace sw::synth {
 
 /// Occ3D grid constants: 200 x 200 x 16 voxels of 0.4 m over x, y in [-40, 40], z in [-1, 5.4] (ego frame).
-constexpr int kOccX = 200, kOccY = 200, kOccZ = 16;
 constexpr double kVoxel = 0.4, kOccXMin = -40.0, kOccYMin = -40.0, kOccZMin = -1.0;
-inline size_t occ_index(int i, int j, int k) { return (size_t(i) * kOccY + size_t(j)) * kOccZ + size_t(k); }
+inline size_t occ_index(int i, int j, int k) { return (size_t(i) * occ::kGridY + size_t(j)) * occ::kGridZ + size_t(k); }
 inline Vec3 voxel_centre(int i, int j, int k) {
   return {kOccXMin + kVoxel * (i + 0.5), kOccYMin + kVoxel * (j + 0.5), kOccZMin + kVoxel * (k + 0.5)};
 }

@@ -246,7 +246,7 @@ CameraImage render_camera(const SceneIndex& index, const World& world, const Cam
   size_t npix = size_t(cam.width) * cam.height;
   img.rgb.assign(npix * 3, 0);
   img.dist.assign(npix, std::numeric_limits<float>::infinity());
-  img.cls.assign(npix, uint8_t(kFree));
+  img.cls.assign(npix, uint8_t(occ::kFree));
   img.object.assign(npix, -1);
   const Mat3 R = ego2world.R * cam.sensor2ego.R;
   const Vec3 o = ego2world.apply(cam.sensor2ego.t);

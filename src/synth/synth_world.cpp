@@ -157,8 +157,8 @@ int block_type(int64_t bi, int64_t bj, uint64_t seed) {
 
 }  // namespace
 
-const std::array<Vec3, kNumClasses>& class_albedo() {
-  static const std::array<Vec3, kNumClasses> a = {{
+const std::array<Vec3, occ::kNumLabels>& class_albedo() {
+  static const std::array<Vec3, occ::kNumLabels> a = {{
       {0.62, 0.32, 0.55},  // 0 others
       {0.92, 0.80, 0.22},  // 1 barrier
       {0.20, 0.80, 0.82},  // 2 bicycle
@@ -184,7 +184,7 @@ const std::array<Vec3, kNumClasses>& class_albedo() {
 int nearest_albedo_class(const Vec3& c) {
   int best = -1;
   double best_r = 1e9;
-  for (int k = 0; k < kNumClasses; ++k) {
+  for (int k = 0; k < occ::kNumLabels; ++k) {
     const Vec3& a = class_albedo()[size_t(k)];
     double s = std::clamp(c.dot(a) / a.dot(a), 0.15, 1.4);
     double r = (c - a * s).norm() / std::max(0.05, c.norm());

@@ -10,15 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "core/occ_labels.h"
 #include "synth/synth_math.h"
 
 namespace sw::synth {
 
-constexpr int kFree = 17;
-constexpr int kNumClasses = 18;
-
 /// Display albedo (linear RGB in [0, 1]) of every Occ3D class; index 17 is the sky colour used in tests.
-const std::array<Vec3, kNumClasses>& class_albedo();
+const std::array<Vec3, occ::kNumLabels>& class_albedo();
 /// The class whose albedo best explains an RGB colour (0..1) up to a shading factor in [0.15, 1.4] (the renderer's
 /// shading x texture range): how the tests read the class of a rendered pixel.
 int nearest_albedo_class(const Vec3& rgb);

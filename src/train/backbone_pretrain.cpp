@@ -20,7 +20,7 @@
 #include "models/resnet.h"
 #include "synth/synth_generator.h"
 #include "train/bench_common.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 #include "train/multi_tensor_adamw.h"
 
 namespace fs = std::filesystem;

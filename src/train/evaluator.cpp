@@ -22,7 +22,7 @@
 #include "losses/nearest_neighbor.h"
 #include "models/point_coder.h"
 #include "train/progress.h"
-#include "train/tass.h"
+#include "models/tass.h"
 
 namespace sw {
 namespace fs = std::filesystem;
@@ -63,7 +63,7 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
   const auto it = diag.find(0);
   if (it == diag.end()) return;
   std::string rows;
-  const auto& names = occ_class_names();
+  const auto& names = occ::kLabelNames;
   for (size_t k = 0; k < it->second.classes().size(); ++k) {
     const auto& r = it->second.classes()[k];
     if (r.points == 0) continue;
@@ -116,8 +116,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     SW_CHECK(h <= F, "eval.horizons has offset ", h, " but the model forecasts only ", F, " frames");
 
   // stamps at test time: recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
-  std::vector<int64_t> caps{cfg.model.num_query};
-  for (auto k : cfg.model.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = cfg.model.stamp_capacities();
   TemporalScheduler sched(cfg.train.scheduling, caps);
   sched.counts().copy_(model->num_stamps_all.to(torch::kCPU));
   const auto stamps_vec = sched.assign();
@@ -134,7 +133,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
   double image_score_change = 0, image_voxel_change = 0;  // the blank-camera diagnostic of the first sample
   // Threshold-free semantics of the current frame: every predicted point's arg-max class against the label of its
   // nearest GT point (the loss's target), per target class, summed over samples.
-  std::vector<int64_t> point_targets(kOccNumClasses - 1, 0), point_hits(kOccNumClasses - 1, 0);
+  std::vector<int64_t> point_targets(occ::kNumLabels - 1, 0), point_hits(occ::kNumLabels - 1, 0);
   model->eval();
   torch::NoGradGuard ng;
   Progress progress("eval " + split, n, 10, opts.progress);
@@ -163,9 +162,9 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
         const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.to(pm.device()).contiguous());
         const auto target = gt0.labels.to(pm.device()).index_select(0, nn.index);
         const auto hit = cur_logits.reshape({-1, cur_logits.size(-1)}).argmax(1).eq(target);
-        const auto t = torch::bincount(target, {}, kOccNumClasses - 1).cpu();
-        const auto h = torch::bincount(target.masked_select(hit), {}, kOccNumClasses - 1).cpu();
-        for (int64_t c = 0; c < kOccNumClasses - 1; ++c) {
+        const auto t = torch::bincount(target, {}, occ::kNumLabels - 1).cpu();
+        const auto h = torch::bincount(target.masked_select(hit), {}, occ::kNumLabels - 1).cpu();
+        for (int64_t c = 0; c < occ::kNumLabels - 1; ++c) {
           point_targets[c] += t[c].item<int64_t>();
           point_hits[c] += h[c].item<int64_t>();
         }
@@ -182,7 +181,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       const auto blank_logits = ob.layer_logits.back()[0].index_select(0, current_rows);
       image_score_change = (blank_logits.sigmoid() - cur_logits.sigmoid()).abs().mean().item<double>();
       const auto vb = voxelize_occupancy(blank_logits, ob.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
-      const auto occupied = (pred[0] != kOccNumClasses - 1) | (vb != kOccNumClasses - 1);
+      const auto occupied = (pred[0] != occ::kNumLabels - 1) | (vb != occ::kNumLabels - 1);
       const int64_t n_occ = occupied.sum().item<int64_t>();
       image_voxel_change =
           n_occ > 0 ? static_cast<double>(((vb != pred[0]) & occupied).sum().item<int64_t>()) / static_cast<double>(n_occ) : 0.0;
@@ -198,7 +197,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
       auto gt = s.occ[h];
       ev.add(h, gt, pred[h], {}, s.token);
       copy_baseline.add(h, gt, pred[0], {}, s.token);
-      pred_occupied[h] += (pred[h] != kOccNumClasses - 1).sum().item<int64_t>();
+      pred_occupied[h] += (pred[h] != occ::kNumLabels - 1).sum().item<int64_t>();
     }
     if (opts.save_predictions && !opts.out_dir.empty()) {
       for (auto& [k, grid] : pred) {
@@ -230,7 +229,7 @@ EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunO
     sum.scalars["iou/" + key] = ev.at(h).geometric_iou();
     sum.scalars["baseline_copy/miou/" + key] = copy_baseline.at(h).miou();
     sum.scalars["baseline_copy/iou/" + key] = copy_baseline.at(h).geometric_iou();
-    const OccConfusion all_free = ev.at(h).constant_prediction(kOccFreeLabel);
+    const OccConfusion all_free = ev.at(h).constant_prediction(occ::kFree);
     const OccConfusion most_frequent = ev.at(h).constant_prediction(ev.at(h).most_frequent_gt_class());
     sum.scalars["baseline_all_free/miou/" + key] = all_free.miou();
     sum.scalars["baseline_all_free/iou/" + key] = all_free.geometric_iou();

@@ -21,7 +21,7 @@
 #include "eval/voxelize.h"
 #include "models/sparse_world.h"
 #include "ops/cuda_ops.h"
-#include "train/tass.h"
+#include "models/tass.h"
 
 #ifdef SW_WITH_CUDA
 #include <ATen/autocast_mode.h>
@@ -82,8 +82,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
   torch::manual_seed(0);
   const RandomInputs host = random_inputs(cfg_in, o.batch);
   const torch::Tensor images = host.images.to(dev), ego2img = host.ego2img.to(dev), ego_state = host.ego_state.to(dev);
-  std::vector<int64_t> caps{mc.num_query};
-  for (auto k : mc.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = mc.stamp_capacities();
   const torch::Tensor stamps = stamps_tensor(TemporalScheduler("manual", caps).assign(), dev);
   const torch::Tensor current_rows = torch::nonzero(stamps == 0).reshape({-1});
   const StampRows stamp_rows = StampRows::make(stamps, F, dev);

@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 #include "models/reference_names.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 
 namespace sw {
 

@@ -19,7 +19,7 @@
 #include "losses/point_set_loss.h"
 #include "models/model_config.h"
 #include "models/sparse_world.h"
-#include "train/tass.h"
+#include "models/tass.h"
 
 namespace sw {
 

@@ -19,7 +19,7 @@
 #include "train/multi_tensor_adamw.h"
 #include "train/param_groups.h"
 #include "train/sparse_world_loss.h"
-#include "train/tass.h"
+#include "models/tass.h"
 
 namespace sw {
 using namespace bench;
@@ -136,8 +136,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
   }
   if (dev.is_cuda()) host = pin_batch(std::move(host), dev.has_index() ? dev.index() : 0);
   const PointSetLossOptions default_loss_opts = loss_options_from(cfg.train.loss);
-  std::vector<int64_t> caps{mc.num_query};
-  for (auto k : mc.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = mc.stamp_capacities();
   const int64_t epochs = std::max(cfg.train.epochs, cfg.train.finetune_epoch + F);
 
   for (const auto& var : train_variants(dev.is_cuda())) {

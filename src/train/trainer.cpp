@@ -21,7 +21,7 @@
 #include "eval/occ_metrics.h"
 #include "losses/loss_options.h"
 #include "models/sparse_world.h"
-#include "train/atomic_file.h"
+#include "io/atomic_file.h"
 #include "train/checkpoint.h"
 #include "train/distributed.h"
 #include "train/evaluator.h"
@@ -32,7 +32,7 @@
 #include "train/progress.h"
 #include "train/sparse_world_loss.h"
 #include "train/stop_signal.h"
-#include "train/tass.h"
+#include "models/tass.h"
 #include "train/tensorboard.h"
 
 namespace sw {
@@ -293,8 +293,7 @@ TrainResult train(const Config& cfg, const TrainOptions& opts) {
   if (main_rank)
     spdlog::info("optimizer: AdamW over {} trainable tensors ({:.2f} M values), {} step", groups.total_tensors(),
                  static_cast<double>(groups.total_elements()) / 1e6, optimizer.multi_tensor() ? "multi-tensor" : "per-tensor");
-  std::vector<int64_t> caps{cfg.model.num_query};
-  for (auto k : cfg.model.num_fu_query) caps.push_back(k);
+  const std::vector<int64_t> caps = cfg.model.stamp_capacities();
   TemporalScheduler::AllReduceFn reduce;
   if (env.enabled())
     reduce = [&collective, device](torch::Tensor& t) {

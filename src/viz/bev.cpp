@@ -10,13 +10,13 @@
 namespace sw::viz {
 
 std::vector<uint8_t> bev_labels(const std::vector<uint8_t>& sem) {
-  SW_CHECK(sem.size() == size_t(kGridX) * kGridY * kGridZ, "bev_labels: expected ", kGridX * kGridY * kGridZ,
-           " voxels (200 x 200 x 16), got ", sem.size());
-  std::vector<uint8_t> bev(size_t(kGridX) * kGridY, kFree);
+  SW_CHECK(sem.size() == size_t(occ::kGridX) * occ::kGridY * occ::kGridZ, "bev_labels: expected ",
+           occ::kGridX * occ::kGridY * occ::kGridZ, " voxels (200 x 200 x 16), got ", sem.size());
+  std::vector<uint8_t> bev(size_t(occ::kGridX) * occ::kGridY, occ::kFree);
   for (size_t col = 0; col < bev.size(); ++col) {
-    const uint8_t* v = &sem[col * kGridZ];
-    for (int k = kGridZ - 1; k >= 0; --k)
-      if (v[k] != kFree) {
+    const uint8_t* v = &sem[col * occ::kGridZ];
+    for (int k = occ::kGridZ - 1; k >= 0; --k)
+      if (v[k] != occ::kFree) {
         bev[col] = v[k];
         break;
       }
@@ -25,18 +25,18 @@ std::vector<uint8_t> bev_labels(const std::vector<uint8_t>& sem) {
 }
 
 Canvas render_bev(const std::vector<uint8_t>& bev, int scale) {
-  SW_CHECK(bev.size() == size_t(kGridX) * kGridY, "render_bev: expected 200 x 200 labels, got ", bev.size());
+  SW_CHECK(bev.size() == size_t(occ::kGridX) * occ::kGridY, "render_bev: expected 200 x 200 labels, got ", bev.size());
   SW_CHECK(scale >= 1, "render_bev: scale must be >= 1, got ", scale);
-  Canvas c(kGridY * scale, kGridX * scale);
-  for (int i = 0; i < kGridX; ++i)
-    for (int j = 0; j < kGridY; ++j)
-      c.fill_rect((kGridY - 1 - j) * scale, (kGridX - 1 - i) * scale, scale, scale,
-                  occ_colour(bev[size_t(i) * kGridY + j]));
+  Canvas c(occ::kGridY * scale, occ::kGridX * scale);
+  for (int i = 0; i < occ::kGridX; ++i)
+    for (int j = 0; j < occ::kGridY; ++j)
+      c.fill_rect((occ::kGridY - 1 - j) * scale, (occ::kGridX - 1 - i) * scale, scale, scale,
+                  occ_colour(bev[size_t(i) * occ::kGridY + j]));
   return c;
 }
 
 Eigen::Vector2d bev_pixel(double x_forward, double y_left, int scale) {
-  const double max = kGridMin + kVoxel * kGridX;  // 40 m
+  const double max = kGridMin + kVoxel * occ::kGridX;  // 40 m
   return {(max - y_left) / kVoxel * scale, (max - x_forward) / kVoxel * scale};
 }
 

@@ -10,14 +10,13 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/occ_labels.h"
 #include "viz/canvas.h"
 
 namespace sw::viz {
 
-constexpr int kGridX = 200, kGridY = 200, kGridZ = 16;
 constexpr double kGridMin = -40.0;  ///< m, x and y
 constexpr double kVoxel = 0.4;      ///< m
-constexpr uint8_t kFree = 17;
 
 /// Top-down labels (200 * 200, index i * 200 + j): per column the label of the highest voxel whose label is not
 /// free (17), else 17. `semantics` has 200 * 200 * 16 values (throws sw::Error otherwise).

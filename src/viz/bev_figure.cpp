@@ -37,7 +37,7 @@ std::string horizon_title(int k) {
 }
 
 int legend_height(int ts, bool overlays) {
-  return (kNumOccLabels - 1 + (overlays ? 3 : 0)) * line_h(ts);
+  return (occ::kNumLabels - 1 + (overlays ? 3 : 0)) * line_h(ts);
 }
 int legend_width(int ts) {
   return 3 * Canvas::text_height(ts) + Canvas::text_width("construction_vehicle", ts);
@@ -46,7 +46,7 @@ int legend_width(int ts) {
 int draw_legend(Canvas& c, int x, int y, int ts, bool overlays) {
   const int sw = Canvas::text_height(ts), lh = line_h(ts);
   int row = 0;
-  for (int l = 0; l < kNumOccLabels - 1; ++l, ++row) {
+  for (int l = 0; l < occ::kNumLabels - 1; ++l, ++row) {
     c.fill_rect(x, y + row * lh, 2 * sw, sw - 1, occ_colour(l));
     c.rect_outline(x, y + row * lh, 2 * sw, sw - 1, kPanelBorder, 1);
     c.text(x + 2 * sw + 6, y + row * lh, occ_label_name(l), kTextColour, ts);
@@ -69,7 +69,7 @@ BevFigureLayout bev_figure_layout(int columns, int scale) {
   L.scale = scale;
   L.text_scale = scale >= 2 ? 2 : 1;
   L.columns = columns;
-  L.panel = kGridX * scale;
+  L.panel = occ::kGridX * scale;
   const int ts = L.text_scale;
   L.left = kMargin + Canvas::text_width("pred", ts) + 8;
   L.top = kMargin + 2 * line_h(ts) + 4;  // title line, then the horizon labels

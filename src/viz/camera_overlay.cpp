@@ -12,19 +12,19 @@ namespace sw::viz {
 
 int64_t overlay_occupancy(Canvas& img, const Eigen::Matrix4d& ego2img, const std::vector<uint8_t>& sem,
                           const OverlayOptions& opt) {
-  SW_CHECK(sem.size() == size_t(kGridX) * kGridY * kGridZ, "overlay_occupancy: expected 200 x 200 x 16 voxels, got ",
-           sem.size());
+  SW_CHECK(sem.size() == size_t(occ::kGridX) * occ::kGridY * occ::kGridZ,
+           "overlay_occupancy: expected 200 x 200 x 16 voxels, got ", sem.size());
   struct Splat {
     double depth, u, v, side;
     uint8_t label;
   };
   std::vector<Splat> splats;
   const Eigen::Vector4d up = ego2img * Eigen::Vector4d(0, 0, kVoxel, 0);  // image of a 0.4 m vertical step
-  for (int i = 0; i < kGridX; ++i)
-    for (int j = 0; j < kGridY; ++j)
-      for (int k = 0; k < kGridZ; ++k) {
-        const uint8_t l = sem[(size_t(i) * kGridY + j) * kGridZ + k];
-        if (l == kFree) continue;
+  for (int i = 0; i < occ::kGridX; ++i)
+    for (int j = 0; j < occ::kGridY; ++j)
+      for (int k = 0; k < occ::kGridZ; ++k) {
+        const uint8_t l = sem[(size_t(i) * occ::kGridY + j) * occ::kGridZ + k];
+        if (l == occ::kFree) continue;
         const Eigen::Vector4d p =
             ego2img * Eigen::Vector4d(kGridMin + kVoxel * (i + 0.5), kGridMin + kVoxel * (j + 0.5),
                                       -1.0 + kVoxel * (k + 0.5), 1.0);

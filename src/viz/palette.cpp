@@ -4,8 +4,8 @@
 
 namespace sw::viz {
 
-const std::array<Rgb, kNumOccLabels>& occ_palette() {
-  static const std::array<Rgb, kNumOccLabels> p = {{
+const std::array<Rgb, occ::kNumLabels>& occ_palette() {
+  static const std::array<Rgb, occ::kNumLabels> p = {{
       {0, 0, 0},        // 0 others
       {255, 120, 50},   // 1 barrier
       {255, 192, 203},  // 2 bicycle
@@ -29,13 +29,13 @@ const std::array<Rgb, kNumOccLabels>& occ_palette() {
 }
 
 Rgb occ_colour(int label) {
-  if (label < 0 || label >= kNumOccLabels) return {128, 128, 128};
+  if (label < 0 || label >= occ::kNumLabels) return {128, 128, 128};
   return occ_palette()[static_cast<size_t>(label)];
 }
 
 std::string occ_label_name(int label) {
-  if (label < 0 || label >= kNumOccLabels) return "invalid";
-  return occ_class_names()[static_cast<size_t>(label)];
+  if (label < 0 || label >= occ::kNumLabels) return "invalid";
+  return occ::kLabelNames[static_cast<size_t>(label)];
 }
 
 }  // namespace sw::viz

@@ -5,17 +5,17 @@
 #include <array>
 #include <string>
 
+#include "core/occ_labels.h"
 #include "viz/canvas.h"
 
 namespace sw::viz {
 
-constexpr int kNumOccLabels = 18;  ///< 0..16 classes + 17 free
 
 /// RGB of label 0..17, index = Occ3D label id.
-const std::array<Rgb, kNumOccLabels>& occ_palette();
+const std::array<Rgb, occ::kNumLabels>& occ_palette();
 /// Colour of a label; any other value gives grey (128, 128, 128).
 Rgb occ_colour(int label);
-/// Class names 0..17 ("others" ... "vegetation", "free"), as eval's occ_class_names().
+/// Class names 0..17 ("others" ... "vegetation", "free"), as eval's occ::kLabelNames.
 std::string occ_label_name(int label);
 
 // overlay colours (not in the class palette)

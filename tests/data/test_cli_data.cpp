@@ -122,7 +122,7 @@ TEST(CliData, InspectWithGt) {
   TempDir d;
   sw::test::write_tiny_tables(d / "v1.0-synth", 20);
   for (int f = 0; f < 20; ++f) {
-    std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+    std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
     for (int i = 0; i <= f; ++i) sem[(static_cast<size_t>(i) * 200 + 100) * 16 + 4] = 4;  // f+1 voxels
     write_occ3d_labels(d / ("gts/scene-0001/s" + std::to_string(f) + "/labels.npz"), sem);
   }
@@ -178,7 +178,7 @@ TEST(CliData, CommandsFindTheTableFolderAndTheGtOfTheLayout) {
   EXPECT_EQ(pd.root().find("occ_gt_present"), nullptr) << plain.output;
   // <dataroot>/gts is checked by default, one frame missing
   for (int f = 0; f < 19; ++f) {
-    std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+    std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
     write_occ3d_labels(d / ("gts/scene-0001/s" + std::to_string(f) + "/labels.npz"), sem);
   }
   auto c = sw::test::run(sw::test::sw_bin() + " data check --dataroot " + root);

@@ -1,10 +1,12 @@
 // Whole-sample loading and collation: GT on the hand-made tables, images on the real scene-0916 frames.
 #include <chrono>
 #include <fstream>
+#include <sstream>
 #include <set>
 
 #include "core/error.h"
 #include "data/dataset.h"
+#include "data/official_splits.h"
 #include "data/npz.h"
 #include "data_fixtures.h"
 #include "test_util.h"
@@ -23,7 +25,7 @@ TEST(Dataset, SplitsAndGtLoading) {
   EXPECT_EQ(load_tables(tcfg)->samples.size(), 20u);  // from the cache
   // one GT file per key frame; voxel (0,0,0) holds the frame number so the order can be checked
   for (int f = 0; f < 20; ++f) {
-    std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+    std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
     sem[0] = static_cast<uint8_t>(f % 17);
     write_occ3d_labels(occ_path(d / "gts", "scene-0001", "s" + std::to_string(f)), sem, f % 2 == 0);
   }
@@ -149,11 +151,17 @@ TEST(Dataset, OfficialSplitsShipWithTheProject) {
 }
 
 TEST(Dataset, ShippedSplitListsHaveTheOfficialSizes) {
+  // the lists compiled into the program are configs/splits/*.txt byte for byte, with the official scene counts
   auto count = [](const std::string& name) {
     std::ifstream f(std::string(SW_SOURCE_DIR) + "/configs/splits/" + name + ".txt");
+    const std::string file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    const char* built_in = official_split_list(name);
+    EXPECT_NE(built_in, nullptr) << name;
+    EXPECT_EQ(built_in ? std::string(built_in) : std::string(), file) << name;
+    std::istringstream in(file);
     std::string line;
     size_t n = 0;
-    while (std::getline(f, line)) n += !line.empty() && line[0] != '#';
+    while (std::getline(in, line)) n += !line.empty() && line[0] != '#';
     return n;
   };
   EXPECT_EQ(count("train"), 700u);
@@ -161,6 +169,8 @@ TEST(Dataset, ShippedSplitListsHaveTheOfficialSizes) {
   EXPECT_EQ(count("test"), 150u);
   EXPECT_EQ(count("mini_train"), 8u);
   EXPECT_EQ(count("mini_val"), 2u);
+  EXPECT_EQ(official_split_list("trainval"), nullptr);
+  EXPECT_EQ(official_split_list("../train"), nullptr);
 }
 
 }  // namespace

@@ -23,7 +23,7 @@ struct LoaderFixture {
   LoaderFixture() {
     sw::test::write_tiny_tables(d / "v1.0-synth", 30);  // 18 samples
     for (int f = 0; f < 30; ++f) {
-      std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+      std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
       sem[f] = 4;
       write_occ3d_labels(occ_path(d / "gts", "scene-0001", "s" + std::to_string(f)), sem, false);
     }

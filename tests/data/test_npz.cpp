@@ -25,7 +25,7 @@ std::string error_of(const std::function<void()>& fn) { return sw::test::error_o
 TEST(Npz, RealOcc3DFrames) {
   SW_REQUIRE_REALDATA(shared);
   Occ3DLabels a = read_occ3d_labels(cvpr_file(shared));
-  ASSERT_EQ(static_cast<int64_t>(a.semantics.size()), kOccVoxels);
+  ASSERT_EQ(static_cast<int64_t>(a.semantics.size()), occ::kGridVoxels);
   auto h = histogram(a.semantics);
   // class histogram computed independently with numpy (np.bincount)
   std::array<int64_t, 18> expect = {169, 82, 0, 974, 1749, 0, 83, 0, 0, 0, 0, 8433, 0, 2610, 1007, 5286, 18699, 600908};
@@ -67,15 +67,15 @@ TEST(Npz, RefusesFlowFormat) {
 
 TEST(Npz, RoundTripStoredAndDeflate) {
   TempDir d;
-  std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+  std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
   sem[(3 * 200 + 4) * 16 + 5] = 4;
-  sem[kOccVoxels - 1] = 16;
+  sem[occ::kGridVoxels - 1] = 16;
   for (bool deflate : {false, true}) {
     std::string p = d / (deflate ? "d.npz" : "s.npz");
     write_occ3d_labels(p, sem, deflate);
     Occ3DLabels l = read_occ3d_labels(p);
     EXPECT_EQ(l.semantics, sem);
-    EXPECT_EQ(std::count(l.mask_camera.begin(), l.mask_camera.end(), 1), kOccVoxels);
+    EXPECT_EQ(std::count(l.mask_camera.begin(), l.mask_camera.end(), 1), occ::kGridVoxels);
   }
   // numpy can read what we write
   std::string py = SW_PYTHON;  // numpy only (no torch import: keeps the test fast)
@@ -144,7 +144,7 @@ TEST(Npz, CorruptedCopiesOfRealFile) {
   e = error_of([&] { read_occ3d_labels(d / "shape.npz"); });
   EXPECT_NE(e.find("shape (200, 200, 8), expected (200, 200, 16)"), std::string::npos) << e;
   // label out of range
-  std::vector<uint8_t> sem(kOccVoxels, 17);
+  std::vector<uint8_t> sem(occ::kGridVoxels, 17);
   sem[7] = 18;
   write_occ3d_labels(d / "range.npz", sem);
   e = error_of([&] { read_occ3d_labels(d / "range.npz"); });

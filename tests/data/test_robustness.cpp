@@ -80,7 +80,7 @@ void write_tiny_world(const TempDir& root, int n) {
     for (int c = 0; c < 6; ++c)
       sw::test::write_file(root / ("samples/" + ch[c] + "/sd" + std::to_string(f) + "_" + ch[c] + ".jpg"),
                            small_jpeg(160, 90, f * 6 + c));
-    std::vector<uint8_t> sem(kOccVoxels, kOccFree);
+    std::vector<uint8_t> sem(occ::kGridVoxels, occ::kFree);
     write_occ3d_labels(occ_path(root / "gts", "scene-0001", "s" + std::to_string(f)), sem, false);
   }
 }
@@ -100,8 +100,8 @@ std::shared_ptr<OccDataset> tiny_dataset(const TempDir& root) {
 NpyArray occ_array(uint8_t max_value) {
   NpyArray a;
   a.descr = "|u1";
-  a.shape = {kOccX, kOccY, kOccZ};
-  a.data.resize(kOccVoxels);
+  a.shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
+  a.data.resize(occ::kGridVoxels);
   uint32_t x = 12345u + max_value;
   for (auto& v : a.data) {
     x = x * 1103515245u + 12345u;
@@ -224,7 +224,7 @@ TEST(Robustness, CorruptImageInTrainingIsSkippedOrFails) {
 // Each error names the file and, where one is at fault, the member.
 TEST(Robustness, DamagedLabelsNpzNamesFileAndMember) {
   TempDir d;
-  const NpyArray sem = occ_array(kOccFree), mask = occ_array(1);
+  const NpyArray sem = occ_array(occ::kFree), mask = occ_array(1);
   const std::string good_path = d / "good.npz";
   write_npz(good_path, {{"semantics", sem}, {"mask_lidar", mask}, {"mask_camera", mask}});
   ASSERT_EQ(read_occ3d_labels(good_path).semantics, sem.data);
@@ -290,12 +290,12 @@ TEST(Robustness, FlowFormatNpzIsRefused) {
   NpyArray sem;
   sem.descr = "<i4";
   sem.item_size = 4;
-  sem.shape = {kOccX, kOccY, kOccZ};
-  sem.data.assign(size_t(kOccVoxels) * 4, 0);
+  sem.shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
+  sem.data.assign(size_t(occ::kGridVoxels) * 4, 0);
   NpyArray flow = sem;
   flow.descr = "<f4";
-  flow.shape = {kOccX, kOccY, kOccZ, 2};
-  flow.data.assign(size_t(kOccVoxels) * 2 * 4, 0);
+  flow.shape = {occ::kGridX, occ::kGridY, occ::kGridZ, 2};
+  flow.data.assign(size_t(occ::kGridVoxels) * 2 * 4, 0);
   const std::string f = d / "flow.npz";
   write_npz(f, {{"semantics", sem}, {"instances", sem}, {"flow", flow}});
   std::string e = npz_error(f);

@@ -8,7 +8,7 @@
 
 #include "deploy_test_util.h"
 #include "test_util.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 
 namespace sw {
 namespace {

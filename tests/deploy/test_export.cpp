@@ -10,7 +10,7 @@
 #include "deploy/inference_path.h"
 #include "deploy_test_util.h"
 #include "test_util.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 
 namespace sw {
 namespace {

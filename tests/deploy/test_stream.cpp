@@ -17,7 +17,7 @@
 #include "eval/plan_eval.h"
 #include "synth_fixture.h"
 #include "test_util.h"
-#include "train/checkpoint.h"
+#include "io/checkpoint_file.h"
 
 namespace sw {
 namespace {
@@ -135,7 +135,7 @@ TEST(Stream, InferCommandWritesTheAgreedLayout) {
       auto g = r.result.occupancy[0][k].contiguous();
       ASSERT_EQ(labels.semantics.size(), static_cast<size_t>(g.numel()));
       EXPECT_TRUE(std::equal(labels.semantics.begin(), labels.semantics.end(), g.data_ptr<uint8_t>())) << f;
-      EXPECT_EQ(std::count(labels.mask_camera.begin(), labels.mask_camera.end(), 1), kOccVoxels);
+      EXPECT_EQ(std::count(labels.mask_camera.begin(), labels.mask_camera.end(), 1), occ::kGridVoxels);
     }
   }
 }

@@ -18,7 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using sw::test::TempDir;
 
-constexpr int64_t kV = sw::kOccVoxels;
+constexpr int64_t kV = sw::occ::kGridVoxels;
 int64_t vox(int i, int j, int k) { return (int64_t(i) * 200 + j) * 16 + k; }
 
 sw::NpyArray u8_array(const std::vector<uint8_t>& v, std::vector<int64_t> shape = {200, 200, 16}) {

@@ -13,10 +13,10 @@ namespace {
 torch::Tensor labels(std::vector<int64_t> v) { return torch::tensor(v, torch::kUInt8); }
 
 TEST(OccMetrics, ClassNames) {
-  EXPECT_STREQ(sw::occ_class_names()[0], "others");
-  EXPECT_STREQ(sw::occ_class_names()[11], "driveable_surface");
-  EXPECT_STREQ(sw::occ_class_names()[16], "vegetation");
-  EXPECT_STREQ(sw::occ_class_names()[17], "free");
+  EXPECT_STREQ(sw::occ::kLabelNames[0], "others");
+  EXPECT_STREQ(sw::occ::kLabelNames[11], "driveable_surface");
+  EXPECT_STREQ(sw::occ::kLabelNames[16], "vegetation");
+  EXPECT_STREQ(sw::occ::kLabelNames[17], "free");
 }
 
 TEST(OccMetrics, HandComputedConfusion) {

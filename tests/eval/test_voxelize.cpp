@@ -121,6 +121,20 @@ TEST(Voxelize, ScatterMaxIndexRangeAndKeep) {
   EXPECT_NEAR(occ2[100][100][2][0].item<float>(), 0.99f, 1e-7);
 }
 
+TEST(Voxelize, VoxelRowsIndexRuleAndDumpRow) {
+  // the same seven points as above: rows x * 3200 + y * 16 + z, 640000 (the dump row) outside the grid
+  VoxelizeOptions o;
+  torch::Tensor pts = torch::tensor({-40.f, -40.f, -1.f, -39.61f, -40.f, -1.f, 0.1f, 0.1f, 0.1f, 40.01f, 0.1f, 0.1f,
+                                     -40.01f, 0.1f, 0.1f, 0.f, 0.f, 0.f, 0.1f, 0.1f, 5.39f, 40.f, 0.f, 0.f})
+                          .view({8, 3});
+  const torch::Tensor rows = sw::voxel_rows(pts, o);
+  ASSERT_EQ(rows.scalar_type(), torch::kLong);
+  const std::vector<int64_t> want{0, 0, 100 * 3200 + 100 * 16 + 2, 640000, 640000, 99 * 3200 + 99 * 16 + 2,
+                                  100 * 3200 + 100 * 16 + 15, 199 * 3200 + 99 * 16 + 2};  // [QUIRK] 0 -> 99, 40 -> 199
+  EXPECT_EQ(std::vector<int64_t>(rows.data_ptr<int64_t>(), rows.data_ptr<int64_t>() + 8), want);
+  EXPECT_THROW(sw::voxel_rows(pts.view({4, 6}), o), sw::Error);
+}
+
 TEST(Voxelize, ScatterIndexIsFloat32FloorDivisionLikeReference) {
   // [QUIRK] the reference computes ((p - p_min) // voxel_size) on float32 tensors: 40 // 0.4f = 99 (fmod-based
   // floor division; Python's 40 // 0.4 is 99.0 too), so a point exactly on the boundary x = 0 falls in voxel 99,

@@ -489,11 +489,11 @@ TEST(SynthGt, ContainsExpectedClassesAndPlausibleMasks) {
     }
     // ground layer: every column has exactly one non-free voxel at k = 2 unless an object covers it
     int ground = 0;
-    for (int i = 0; i < kOccX; ++i)
-      for (int j = 0; j < kOccY; ++j) ground += r.gt.semantics[occ_index(i, j, 2)] != kFree;
-    EXPECT_EQ(ground, kOccX * kOccY);
-    for (int i = 0; i < kOccX; i += 7)
-      for (int j = 0; j < kOccY; j += 7) EXPECT_EQ(r.gt.semantics[occ_index(i, j, 0)], kFree);
+    for (int i = 0; i < occ::kGridX; ++i)
+      for (int j = 0; j < occ::kGridY; ++j) ground += r.gt.semantics[occ_index(i, j, 2)] != occ::kFree;
+    EXPECT_EQ(ground, occ::kGridX * occ::kGridY);
+    for (int i = 0; i < occ::kGridX; i += 7)
+      for (int j = 0; j < occ::kGridY; j += 7) EXPECT_EQ(r.gt.semantics[occ_index(i, j, 0)], occ::kFree);
     // the ego stands on the road, and most ground voxels 5..20 m ahead are seen by the cameras
     EXPECT_EQ(r.gt.semantics[occ_index(100, 100, 2)], 11);
     int ahead = 0, seen = 0;
@@ -545,9 +545,9 @@ TEST(SynthWorld, EgoDrivesWithStopsTurnsAndSpeedsUpTo15) {
 bool class_centroid(const SampleRender& r, int cls, double x, double y, double radius, double* cx, double* cy, int* n) {
   double sx = 0, sy = 0;
   *n = 0;
-  for (int i = 0; i < kOccX; ++i)
-    for (int j = 0; j < kOccY; ++j)
-      for (int k = 0; k < kOccZ; ++k) {
+  for (int i = 0; i < occ::kGridX; ++i)
+    for (int j = 0; j < occ::kGridY; ++j)
+      for (int k = 0; k < occ::kGridZ; ++k) {
         if (r.gt.semantics[occ_index(i, j, k)] != cls) continue;
         Vec3 p = r.ego2world.apply(voxel_centre(i, j, k));
         if (std::hypot(p.x - x, p.y - y) > radius) continue;
@@ -612,9 +612,9 @@ double round_trip_match(const SampleRender& r, const std::vector<std::vector<uin
     Camera cam = r.cams[c];
     cam.sensor2ego.R = rot_z(cam_yaw_error) * cam.sensor2ego.R;
     Pose ego2cam = cam.sensor2ego.inverse();
-    for (int i = 0; i < kOccX; ++i)
-      for (int j = 0; j < kOccY; ++j)
-        for (int k = 0; k < kOccZ; ++k) {
+    for (int i = 0; i < occ::kGridX; ++i)
+      for (int j = 0; j < occ::kGridY; ++j)
+        for (int k = 0; k < occ::kGridZ; ++k) {
           size_t idx = occ_index(i, j, k);
           if (r.gt.semantics[idx] != cls || !r.gt.mask_camera[idx]) continue;
           Vec3 q = ego2cam.apply(voxel_centre(i, j, k));  // inv(cam2ego) . p

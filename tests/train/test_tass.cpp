@@ -13,7 +13,7 @@
 #include "test_util.h"
 #include "core/config.h"
 #include "train/checkpoint.h"
-#include "train/tass.h"
+#include "models/tass.h"
 #include "train/train_config.h"
 
 namespace sw {

@@ -23,11 +23,11 @@ namespace sw::viz {
 namespace {
 
 size_t vox(int i, int j, int k) {
-  return (size_t(i) * kGridY + j) * kGridZ + k;
+  return (size_t(i) * occ::kGridY + j) * occ::kGridZ + k;
 }
 
 TEST(VizBev, ColumnTakesTheHighestNonFreeVoxel) {
-  std::vector<uint8_t> sem(size_t(kGridX) * kGridY * kGridZ, kFree);
+  std::vector<uint8_t> sem(size_t(occ::kGridX) * occ::kGridY * occ::kGridZ, occ::kFree);
   sem[vox(10, 20, 2)] = 11;  // road below a car
   sem[vox(10, 20, 5)] = 4;
   sem[vox(0, 0, 0)] = 0;     // "others" (label 0) is occupied, not empty
@@ -40,15 +40,15 @@ TEST(VizBev, ColumnTakesTheHighestNonFreeVoxel) {
   EXPECT_EQ(bev[0], 0);
   EXPECT_EQ(bev[50 * 200 + 60], 16);
   EXPECT_EQ(bev[70 * 200 + 80], 13);
-  EXPECT_EQ(bev[199 * 200 + 199], kFree);
+  EXPECT_EQ(bev[199 * 200 + 199], occ::kFree);
   int free_cols = 0;
-  for (auto l : bev) free_cols += l == kFree;
+  for (auto l : bev) free_cols += l == occ::kFree;
   EXPECT_EQ(free_cols, 40000 - 4);
   EXPECT_THROW(bev_labels(std::vector<uint8_t>(100, 0)), sw::Error);
 }
 
 TEST(VizBev, PanelHasXForwardUpAndYLeftLeft) {
-  std::vector<uint8_t> bev(40000, kFree);
+  std::vector<uint8_t> bev(40000, occ::kFree);
   bev[10 * 200 + 20] = 4;     // x = -35.8 m (behind), y = -31.8 m (right)
   bev[199 * 200 + 199] = 16;  // x = +39.8 (ahead), y = +39.8 (left): top-left corner
   const Canvas c = render_bev(bev, 2);
@@ -86,7 +86,7 @@ TEST(VizPalette, StandardOcc3DColourMap) {
   EXPECT_EQ(occ_label_name(16), "vegetation");
   EXPECT_EQ(occ_colour(200), (Rgb{128, 128, 128}));
   // the GIF table holds every class colour at its label index, so BEV frames are lossless
-  for (int l = 0; l < kNumOccLabels; ++l) EXPECT_EQ(gif_palette()[size_t(l)], p[size_t(l)]) << l;
+  for (int l = 0; l < occ::kNumLabels; ++l) EXPECT_EQ(gif_palette()[size_t(l)], p[size_t(l)]) << l;
 }
 
 TEST(VizCanvas, TextLinesAndBlend) {
@@ -222,7 +222,7 @@ Eigen::Matrix4d forward_camera(double f, double cx, double cy) {
 
 TEST(VizCamera, VoxelLandsOnItsProjectedPixelNearOverFar) {
   const Eigen::Matrix4d P = forward_camera(100, 160, 120);
-  std::vector<uint8_t> sem(size_t(kGridX) * kGridY * kGridZ, kFree);
+  std::vector<uint8_t> sem(size_t(occ::kGridX) * occ::kGridY * occ::kGridZ, occ::kFree);
   // voxel (125, 100, 2): centre (10.2, 0.2, 0.0) m -> u = 160 - 100 * 0.2 / 10.2 = 158.04, v = 120,
   // side 0.4 * 100 / 10.2 = 3.92 -> a 4 x 4 square over columns 156..159, rows 118..121
   sem[vox(125, 100, 2)] = 4;
@@ -246,7 +246,7 @@ TEST(VizCamera, VoxelLandsOnItsProjectedPixelNearOverFar) {
   EXPECT_EQ(img2.at(156, 120), car_half);
   // scale_projection: the same voxel in a half-size image lands at half the coordinates
   Canvas half(160, 120, {0, 0, 0});
-  std::vector<uint8_t> one(size_t(kGridX) * kGridY * kGridZ, kFree);
+  std::vector<uint8_t> one(size_t(occ::kGridX) * occ::kGridY * occ::kGridZ, occ::kFree);
   one[vox(125, 100, 2)] = 4;
   overlay_occupancy(half, scale_projection(P, 0.5, 0.5), one);
   EXPECT_EQ(half.at(79, 60), car_half);  // u = 79.02, v = 60, side 1.96 -> 2 x 2 at 78..79, 59..60
@@ -254,7 +254,7 @@ TEST(VizCamera, VoxelLandsOnItsProjectedPixelNearOverFar) {
 }
 
 TEST(VizFigure, PredictionAndGtRowsAreIdenticalForIdenticalGridsAndTrajectoriesAreDrawn) {
-  std::vector<uint8_t> bev(40000, kFree);
+  std::vector<uint8_t> bev(40000, occ::kFree);
   for (int i = 90; i < 110; ++i) bev[size_t(i) * 200 + 150] = 11;
   BevFigureInput in;
   in.title = "test";
@@ -345,7 +345,7 @@ TEST(VizTrajectories, LidarAndEgoFrameFilesDrawTheSamePlan) {
     BevFigureInput in;
     in.title = "plan";
     in.horizon_labels = {horizon_title(0)};
-    in.pred_bev = {std::vector<uint8_t>(40000, kFree)};
+    in.pred_bev = {std::vector<uint8_t>(40000, occ::kFree)};
     in.gt_bev = in.pred_bev;
     in.cur2frame = {Eigen::Matrix4d::Identity()};
     in.pred_traj = {{0.9, 0.0}};  // the LiDAR origin, then the waypoints (as visualize draws them)

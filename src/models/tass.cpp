@@ -1,5 +1,5 @@
 // Temporal-Aware Self-Scheduling (docs/model.md §7) and the training phase of an epoch (§7.4, §8.4).
-#include "train/tass.h"
+#include "models/tass.h"
 
 #include <algorithm>
 #include <cstdio>
