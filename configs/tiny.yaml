@@ -51,3 +51,11 @@ train:
   lr: 1.0e-3
   warmup_iters: 50
   max_iters_per_epoch: 50   # keeps the demo within minutes on 2 cores; 0 = whole epochs
+  lr_mult: [cls_branch=5]     # every classifier (the decoder layers' and the forecast head's) at 5x the rate: they start
+                              # from the 0.01 prior (bias -4.6) and AdamW moves a weight by about lr a step, so at 1e-3
+                              # the 500 steps ended with the scores hugging the 0.35 threshold
+  loss:
+    focal_alpha: 0.5          # the reference's 0.25 weighs the negatives 3:1 and holds the scores down; with both
+                              # changes the median score of well-placed points is 0.53 instead of 0.38, the 2 s forecast
+                              # no longer collapses and mIoU at 0 s is 10.5 % instead of 5.5 % (docs/training.md,
+                              # "Recipe changes on the pretrained base"); the paper config keeps 0.25 and 1x
