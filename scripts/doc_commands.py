@@ -93,8 +93,8 @@ def blocks_of(root, rel, findings):
                     continue
                 if not pending:
                     first = no
-                pending += (" " if pending else "") + t[:-1].rstrip() if t.endswith("\\") else \
-                    (" " if pending else "") + t
+                piece = t[:-1].rstrip() if t.endswith("\\") else t
+                pending = f"{pending} {piece}" if pending else piece
                 if t.endswith("\\"):
                     continue
                 commands.append((first, pending))

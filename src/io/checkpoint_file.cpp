@@ -1,6 +1,5 @@
 #include "io/checkpoint_file.h"
 
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -8,7 +7,6 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/strings.h"
 #include "io/atomic_file.h"
 
 namespace sw {
