@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# The world model on one GPU, as one command (docs/training.md, "One GPU"):
+#   a larger synthetic world (24 scenes x 40 key frames, 6 held out) -> backbone pretraining on its semantic maps
+#   -> configs/synth_gpu.yaml trained -> learning curves -> evaluation on every held-out sample -> metrics.json.
+# Usage: scripts/gpu_world_model.sh [--deadline SECONDS] [--seed S] [--device cuda|cpu|auto] [--set key=value ...]
+#   --deadline: stop training (checkpoint written, exit 130) early enough to leave this many seconds' budget
+#               unused up to the deadline; the same command later resumes where it stopped (training is resumed
+#               exactly, finished stages are skipped).
+# Environment: SW_BIN (default build-gpu/sparseworld, else build/sparseworld), SW_GPU_DATA (data/synth_gpu),
+#   SW_GPU_WORK (work_dirs/synth_gpu), OUT (also copy the results there).
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$ROOT"
+T0=$(date +%s)
+DEADLINE=0; DEVICE=auto; SETS=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --deadline) DEADLINE="$2"; shift ;;
+    --seed) SETS+=(--set "seed=$2"); shift ;;
+    --device) DEVICE="$2"; shift ;;
+    --set) SETS+=(--set "$2"); shift ;;
+    *) echo "gpu_world_model.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+BIN="${SW_BIN:-}"
+if [ -z "$BIN" ]; then BIN="$ROOT/build-gpu/sparseworld"; [ -x "$BIN" ] || BIN="$ROOT/build/sparseworld"; fi
+[ -x "$BIN" ] || { echo "gpu_world_model.sh: $BIN not built (scripts/build_gpu.sh or scripts/build.sh)" >&2; exit 2; }
+DATA="${SW_GPU_DATA:-data/synth_gpu}"
+WORK="${SW_GPU_WORK:-work_dirs/synth_gpu}"
+CONFIG=configs/synth_gpu.yaml
+left() { echo $(( DEADLINE - ($(date +%s) - T0) )); }
+say() { echo "gpu_world_model: $* ($(( $(date +%s) - T0 )) s)"; }
+
+stamp="$DATA/.world_24x40_seed5"
+if [ ! -f "$stamp" ]; then
+  say "generating the synthetic world (24 scenes x 40 key frames, 6 held out) in $DATA"
+  "$BIN" synth --overwrite --out "$DATA" --scenes 24 --samples-per-scene 40 --image-size 352x198 --seed 5
+  touch "$stamp"
+fi
+"$BIN" data check --dataroot "$DATA" --version v1.0-synth > /dev/null
+mkdir -p "$WORK"
+BACKBONE="$WORK/backbone_seg.pt"
+if [ ! -f "$BACKBONE" ]; then
+  say "pretraining the ResNet-18 on the world's semantic maps"
+  "$BIN" pretrain-backbone --config "$CONFIG" --set "data.dataroot=$DATA" --device "$DEVICE" --steps 800 --batch 16 \
+    --out "$BACKBONE" --json "$WORK/backbone_seg.json"
+fi
+say "training $CONFIG into $WORK"
+t_train=$(date +%s)
+cmd=("$BIN" train --config "$CONFIG" --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
+  --set "model.backbone.pretrained=$BACKBONE" "${SETS[@]}" --device "$DEVICE" --resume auto)
+rc=0
+if [ "$DEADLINE" -gt 0 ]; then
+  # leave time for the evaluation and the copies: SIGTERM makes train finish its step and write a checkpoint
+  budget=$(( $(left) - 120 ))
+  [ "$budget" -gt 30 ] || { say "no time left to train before the deadline"; exit 130; }
+  timeout --signal=TERM --kill-after=60 "$budget" "${cmd[@]}" || rc=$?
+else
+  "${cmd[@]}" || rc=$?
+fi
+echo "train wall $(( $(date +%s) - t_train )) s, rc $rc" >> "$WORK/train_walls.txt"
+say "training: rc $rc, $(( $(date +%s) - t_train )) s this call; wall per call in $WORK/train_walls.txt"
+"$BIN" plot --log "$WORK/metrics.jsonl" --out "$WORK/curves.png" || true
+if [ "$rc" -ne 0 ]; then
+  [ "$rc" -eq 124 ] || [ "$rc" -eq 130 ] || { say "training failed (rc $rc)"; exit "$rc"; }
+  say "training stopped by the deadline; run the same command again to continue"
+  [ -n "${OUT:-}" ] && cp "$WORK/metrics.jsonl" "$WORK/train_walls.txt" "$WORK/curves.png" "$OUT/" 2>/dev/null
+  exit 130
+fi
+say "evaluating on every held-out sample"
+"$BIN" eval --config "$CONFIG" --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
+  --set "model.backbone.pretrained=$BACKBONE" "${SETS[@]}" --device "$DEVICE" \
+  --checkpoint "$WORK/checkpoints/latest.pt" --out "$WORK/eval"
+cat "$WORK/eval/forecast_table.md"
+if [ -n "${OUT:-}" ]; then
+  mkdir -p "$OUT/synth_gpu"
+  cp "$WORK/eval/metrics.json" "$WORK/eval/forecast_table.md" "$WORK/metrics.jsonl" "$WORK/train_walls.txt" \
+    "$WORK/curves.png" "$WORK/backbone_seg.json" "$WORK/log.txt" "$OUT/synth_gpu/" 2>/dev/null || true
+fi
+say "done"
