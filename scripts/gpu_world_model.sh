@@ -2,20 +2,24 @@
 # The world model on one GPU, as one command (docs/training.md, "One GPU"):
 #   a larger synthetic world (24 scenes x 40 key frames, 6 held out) -> backbone pretraining on its semantic maps
 #   -> configs/synth_gpu.yaml trained -> learning curves -> evaluation on every held-out sample -> metrics.json.
-# Usage: scripts/gpu_world_model.sh [--deadline SECONDS] [--seed S] [--device cuda|cpu|auto] [--set key=value ...]
-#   --deadline: stop training (checkpoint written, exit 130) early enough to leave this many seconds' budget
-#               unused up to the deadline; the same command later resumes where it stopped (training is resumed
-#               exactly, finished stages are skipped).
+# Usage: scripts/gpu_world_model.sh [--deadline SECONDS] [--eval-partial] [--seed S] [--device cuda|cpu|auto]
+#                                    [--set key=value ...]
+#   --deadline: stop training SECONDS after the start, less two minutes for the evaluation (checkpoint written,
+#               exit 130); the same command later resumes where it stopped (training is resumed exactly, finished
+#               stages are skipped).
+#   --eval-partial: when the deadline stops the training, evaluate its latest checkpoint anyway (metrics of a
+#               schedule cut short; the step it stopped at is in the log and in train_walls.txt).
 # Environment: SW_BIN (default build-gpu/sparseworld, else build/sparseworld), SW_GPU_DATA (data/synth_gpu),
 #   SW_GPU_WORK (work_dirs/synth_gpu), OUT (also copy the results there).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$ROOT"
 T0=$(date +%s)
-DEADLINE=0; DEVICE=auto; SETS=()
+DEADLINE=0; DEVICE=auto; SETS=(); PARTIAL=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --deadline) DEADLINE="$2"; shift ;;
+    --eval-partial) PARTIAL=1 ;;
     --seed) SETS+=(--set "seed=$2"); shift ;;
     --device) DEVICE="$2"; shift ;;
     --set) SETS+=(--set "$2"); shift ;;
@@ -65,8 +69,11 @@ say "training: rc $rc, $(( $(date +%s) - t_train )) s this call; wall per call i
 if [ "$rc" -ne 0 ]; then
   [ "$rc" -eq 124 ] || [ "$rc" -eq 130 ] || { say "training failed (rc $rc)"; exit "$rc"; }
   say "training stopped by the deadline; run the same command again to continue"
-  [ -n "${OUT:-}" ] && cp "$WORK/metrics.jsonl" "$WORK/train_walls.txt" "$WORK/curves.png" "$OUT/" 2>/dev/null
-  exit 130
+  if [ "$PARTIAL" -eq 0 ]; then
+    [ -n "${OUT:-}" ] && cp "$WORK/metrics.jsonl" "$WORK/train_walls.txt" "$WORK/curves.png" "$OUT/" 2>/dev/null
+    exit 130
+  fi
+  say "--eval-partial: evaluating the checkpoint of the cut schedule"
 fi
 say "evaluating on every held-out sample"
 "$BIN" eval --config "$CONFIG" --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
@@ -79,3 +86,4 @@ if [ -n "${OUT:-}" ]; then
     "$WORK/curves.png" "$WORK/backbone_seg.json" "$WORK/log.txt" "$OUT/synth_gpu/" 2>/dev/null || true
 fi
 say "done"
+[ "$rc" -eq 0 ] || exit 130
