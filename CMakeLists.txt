@@ -27,20 +27,24 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(SwDependencies)
 
 # ---- one static library per area (src/<area>), acyclic dependencies (docs/architecture.md) -----------
-# core <- io;  core <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;
-# models, eval, io <- deploy;  eval, losses, models, synth, io <- train;  eval, data <- viz
+# core <- io <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;
+# data, eval, models <- config (the aggregate Config);  models, eval, io, config <- deploy;
+# eval, losses, models, data, synth, io, config <- train <- bench;  eval, data <- viz
+# (scripts/check_layers.py checks that the includes of every file follow these edges)
 set(SW_AREA_DEPS_core "")
 set(SW_AREA_DEPS_io "sw_core")
-set(SW_AREA_DEPS_data "sw_core")
+set(SW_AREA_DEPS_data "sw_io")
 set(SW_AREA_DEPS_synth "sw_core")
 set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
 set(SW_AREA_DEPS_losses "sw_ops")
 set(SW_AREA_DEPS_eval "sw_data;sw_ops")
-set(SW_AREA_DEPS_deploy "sw_models;sw_eval;sw_io")
-set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth;sw_io")
+set(SW_AREA_DEPS_config "sw_data;sw_eval;sw_models")
+set(SW_AREA_DEPS_deploy "sw_models;sw_eval;sw_io;sw_config")
+set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth;sw_io;sw_config")
+set(SW_AREA_DEPS_bench "sw_train")
 set(SW_AREA_DEPS_viz "sw_eval;sw_data")
-set(SW_AREAS core io data synth ops models losses eval deploy train viz)
+set(SW_AREAS core io data synth ops models losses eval config deploy train bench viz)
 
 foreach(area IN LISTS SW_AREAS)
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/*.cpp")
@@ -80,7 +84,7 @@ if(SW_HAVE_OPENCV)
 endif()
 if(SW_HAVE_TORCH_PROFILER)
   # only the one translation unit that includes the profiler headers (outside the precompiled header)
-  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/train/op_profile.cpp" PROPERTIES
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/bench/op_profile.cpp" PROPERTIES
                               COMPILE_DEFINITIONS SW_HAVE_TORCH_PROFILER=1 SKIP_PRECOMPILE_HEADERS ON)
 endif()
 add_library(sparseworld_core INTERFACE)

@@ -104,7 +104,7 @@ if(SW_SANITIZE)
   endforeach()
 endif()
 
-# LibTorch's own profiler (src/train/op_profile.cpp, `bench --profile`): its C++ API is internal, so check at
+# LibTorch's own profiler (src/bench/op_profile.cpp, `bench --profile`): its C++ API is internal, so check at
 # configure time that the calls the module makes compile against this LibTorch; without it the module reports
 # that it is not compiled in instead of breaking the build.
 include(CheckCXXSourceCompiles)

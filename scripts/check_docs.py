@@ -22,6 +22,9 @@ import re
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import doc_commands  # noqa: E402  (the one parser of the docs' command blocks)
+
 DOC_GLOBS = ["README.md", "CHANGELOG.md"]
 TEXT_DIRS = ["docs", "src", "scripts", "configs", "tests", "examples", ".ci"]
 TEXT_EXT = (".md", ".h", ".cpp", ".cu", ".cuh", ".py", ".sh", ".yaml", ".yml", ".txt", ".cmake", "")
@@ -154,24 +157,12 @@ def subcommands_of(text):
 
 
 def command_lines(root):
-    """(file, line number, words after 'sparseworld') of every invocation in a bash/sh block."""
+    """(file, line number, words after 'sparseworld') of every invocation in a command block (the blocks as
+    doc_commands.py reads them: bash / sh blocks and unlabelled blocks that start with a command)."""
     for rel in doc_files(root):
-        in_code, lang, pending, start = False, "", "", 0
-        with open(os.path.join(root, rel), encoding="utf-8") as f:
-            for no, line in enumerate(f, 1):
-                s = line.strip()
-                if s.startswith("```"):
-                    in_code = not in_code
-                    lang = s[3:].strip() if in_code else ""
-                    continue
-                if not in_code or lang not in ("bash", "sh", "console", ""):
-                    continue
-                if not pending:
-                    start = no
-                pending += " " + s.rstrip("\\")
-                if s.endswith("\\"):
-                    continue
-                cmd, pending = pending.split("#", 1)[0] if " #" in pending else pending, ""
+        for block in doc_commands.blocks_of(root, rel, []):  # marker problems are doc_commands' findings
+            for start, line in block.commands:
+                cmd = line.split("#", 1)[0] if " #" in line else line
                 for part in re.split(r"&&|\|\||;|\|", cmd):
                     words = part.split()
                     for i, w in enumerate(words):

@@ -12,7 +12,8 @@ set(SW_TEST_EXTRA_LIBS_deploy sw_synth)
 
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")
 foreach(area IN LISTS _areas)
-  if(NOT IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${area}" OR area STREQUAL "python" OR area STREQUAL "fuzz")
+  if(NOT IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${area}" OR area STREQUAL "python" OR area STREQUAL "fuzz"
+     OR area STREQUAL "layers")
     continue()
   endif()
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp")
@@ -46,6 +47,10 @@ endforeach()
 add_test(NAME docs_check COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/check_docs.py" --root "${CMAKE_SOURCE_DIR}"
          --bin $<TARGET_FILE:sparseworld>)
 add_test(NAME docs_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/docs/test_check_docs.py")
+# The layering (every include follows the area graph of CMakeLists.txt) and the function-size limit
+# (scripts/check_layers.py; docs/architecture.md), and the checker's own test on planted trees.
+add_test(NAME layers_check COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/check_layers.py" --root "${CMAKE_SOURCE_DIR}")
+add_test(NAME layers_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/layers/test_check_layers.py")
 # The documented commands, run against a small synthetic world (scripts/doc_commands.py; docs/development.md,
 # "The docs check"); the real-data blocks run when ../shared/realdata is there.
 add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/doc_commands.py"
@@ -61,8 +66,8 @@ if(SW_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "SW_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-14), not ${CMAKE_CXX_COMPILER_ID}")
   endif()
-  set(_fuzz_src_npz "${CMAKE_SOURCE_DIR}/src/data/npz.cpp")
-  set(_fuzz_src_tables "${CMAKE_SOURCE_DIR}/src/data/json.cpp" "${CMAKE_SOURCE_DIR}/src/data/nuscenes_tables.cpp"
+  set(_fuzz_src_npz "${CMAKE_SOURCE_DIR}/src/io/npz.cpp")
+  set(_fuzz_src_tables "${CMAKE_SOURCE_DIR}/src/io/json.cpp" "${CMAKE_SOURCE_DIR}/src/data/nuscenes_tables.cpp"
       "${CMAKE_SOURCE_DIR}/src/core/strings.cpp")
   foreach(f npz tables)
     add_executable(fuzz_${f} "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_${f}.cpp" ${_fuzz_src_${f}})

@@ -1,17 +1,17 @@
 // `sparseworld bench --mode <mode>`: throughput benchmarks, one function per mode (dispatch table below).
-//   loader: input pipeline samples/s and the per-core rate (src/data/loader_bench.h).
-//   infer:  whole-model inference latency/FPS, every variant side by side with the plain path (train/model_bench.h).
+//   loader: input pipeline samples/s and the per-core rate (src/bench/loader_bench.h).
+//   infer:  whole-model inference latency/FPS, every variant side by side with the plain path (bench/model_bench.h).
 //   train:  one optimiser step (forward, losses, backward, AdamW) per variant and phase: samples/s, peak memory.
 #include <functional>
 #include <iostream>
 #include <map>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "core/strings.h"
-#include "data/loader_bench.h"
-#include "train/model_bench.h"
+#include "bench/loader_bench.h"
+#include "bench/model_bench.h"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "data/dataset.h"
 #include "eval/ceiling.h"
@@ -44,7 +44,7 @@ int run(const CeilingArgs& a) {
   dataset.options().load_images = false;
   SW_CHECK_DATA(dataset.size() > 0, "split '", split, "' has no samples");
   const int64_t n = a.max_samples > 0 ? std::min<int64_t>(a.max_samples, dataset.size()) : dataset.size();
-  const sw::VoxelizeOptions vox = sw::VoxelizeOptions::from_config(cfg.model, cfg.eval);
+  const sw::VoxelizeOptions vox = sw::VoxelizeOptions::from_config(cfg.model.pc_range, cfg.model.voxel_size, cfg.eval);
   const int64_t R = cfg.model.num_refines.back();
   const std::vector<sw::CeilingPlacement> placements{sw::CeilingPlacement::kCover, sw::CeilingPlacement::kRandom};
   // queries that output points at horizon h: the current ones plus those of every step up to h (docs/model.md §5.3)

@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "models/sparse_world.h"
 #include "train/param_groups.h"
 

@@ -10,7 +10,7 @@
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "data/index_cache.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/occ_gt.h"
 #include "data/table_version.h"
 #include "data/temporal.h"

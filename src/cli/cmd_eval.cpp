@@ -3,7 +3,7 @@
 #include <torch/torch.h>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "train/checkpoint.h"
 #include "train/evaluator.h"

@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "data/table_version.h"
 #include "eval/metric_tables.h"

@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "deploy/inference_path.h"
 #include "deploy/torchscript_export.h"

@@ -3,7 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "models/reference_names.h"
 #include "models/sparse_world.h"

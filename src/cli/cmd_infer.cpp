@@ -4,7 +4,7 @@
 #include <torch/torch.h>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "data/dataset.h"
 #include "deploy/inference_path.h"

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "data/sample.h"
 #include "losses/loss_options.h"

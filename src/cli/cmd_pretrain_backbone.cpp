@@ -6,7 +6,7 @@
 #include <iostream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "train/backbone_pretrain.h"
 
 namespace {

@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "io/checkpoint_file.h"
 #include "models/tass.h"

@@ -1,6 +1,6 @@
 // `sparseworld train --config C [--set k=v] [--resume auto|PATH]`
 #include "cli/registry.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "train/trainer.h"
 
 namespace {

@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "core/strings.h"
 #include "data/index_cache.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/occ_gt.h"
 #include "data/official_splits.h"
 #include "data/photometric.h"

@@ -21,7 +21,7 @@
 #endif
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 
 namespace sw {
 

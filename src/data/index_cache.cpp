@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 
 namespace sw {
 

@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "core/strings.h"
-#include "data/json.h"
+#include "io/json.h"
 
 namespace sw {
 
@@ -117,20 +117,36 @@ std::string table_path(const std::string& dir, const char* name, bool required) 
 
 }  // namespace
 
-NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::string& version,
-                                    const NuScenesLoadOptions& opts) {
-  NuScenesTables t;
-  t.dataroot = dataroot;
-  t.version = version;
-  const std::string dir = (fs::path(dataroot) / version).string();
-  if (!fs::is_directory(dir))
-    SW_THROW(DataError, dir, ": nuScenes table folder not found (data.dataroot='", dataroot, "', data.version='",
-             version, "')");
+/// NuScenesTables::load() table by table, in dependency order; the indices of one table that later tables resolve
+/// their tokens against live here until the load returns.
+class NuScenesTablesReader {
+ public:
+  NuScenesTablesReader(NuScenesTables& t, std::string dir) : t(t), dir(std::move(dir)) {}
+  void scenes();
+  void samples();
+  void link_scenes();
+  void sensors();
+  void sample_data();
+  void ego_poses();
+  void key_frames_by_channel();
+  void annotations();
+  void logs();
 
-  // ---- scene
-  std::unordered_map<std::string, int32_t> first_sample_of;  // scene idx -> first sample token (resolved later)
-  std::vector<std::string> scene_first;
-  const std::string scene_file = table_path(dir, "scene", true);
+ private:
+  NuScenesTables& t;
+  const std::string dir;
+  std::vector<std::string> scene_first;  // scene index -> first sample token (resolved by link_scenes)
+  std::string scene_file, sample_file, sd_file;
+  std::unordered_map<std::string, int32_t> sensor_idx, cs_idx;
+  std::unordered_map<std::string, int32_t> pose_needed;  // ego_pose token -> slot
+  std::vector<std::string> pose_first_user;              // slot -> a sample_data token using it
+  // the same ego_pose tokens, looked up without building a std::string for each of the ~2.6 M ego_pose records
+  std::deque<std::string> pose_keys;  // stable addresses for the views
+  std::unordered_map<std::string_view, int32_t> pose_by_view;
+};
+
+void NuScenesTablesReader::scenes() {
+  scene_file = table_path(dir, "scene", true);
   json::for_each_element(scene_file, [&](const json::Value& v, size_t i) {
     Rec r(scene_file, i, v);
     NuScene s;
@@ -145,9 +161,10 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
       r.fail(detail::cat("duplicate scene name '", s.name, "'"));
     t.scenes.push_back(std::move(s));
   });
+}
 
-  // ---- sample
-  const std::string sample_file = table_path(dir, "sample", true);
+void NuScenesTablesReader::samples() {
+  sample_file = table_path(dir, "sample", true);
   std::vector<std::pair<std::string, std::string>> links;  // (prev, next) tokens
   json::for_each_element(sample_file, [&](const json::Value& v, size_t i) {
     Rec r(sample_file, i, v);
@@ -170,8 +187,9 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
       (k == 0 ? t.samples[i].prev : t.samples[i].next) = it->second;
     }
   }
+}
 
-  // ---- scene linked lists -> frame_idx
+void NuScenesTablesReader::link_scenes() {  // scene linked lists -> frame_idx
   for (size_t si = 0; si < t.scenes.size(); ++si) {
     NuScene& sc = t.scenes[si];
     auto it = t.sample_idx_.find(scene_first[si]);
@@ -198,9 +216,9 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
   for (const NuSample& s : t.samples)
     if (s.frame_idx < 0)
       SW_THROW(DataError, sample_file, ": sample ", s.token, " is not reachable from its scene's first_sample_token");
+}
 
-  // ---- sensor, calibrated_sensor
-  std::unordered_map<std::string, int32_t> sensor_idx, cs_idx;
+void NuScenesTablesReader::sensors() {
   const std::string sensor_file = table_path(dir, "sensor", true);
   json::for_each_element(sensor_file, [&](const json::Value& v, size_t i) {
     Rec r(sensor_file, i, v);
@@ -232,15 +250,11 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
     add_token<NuCalibratedSensor>(cs_idx, r, static_cast<int32_t>(t.calibrated_sensors.size()));
     t.calibrated_sensors.push_back(std::move(c));
   });
+}
 
-  // ---- sample_data (key frames only)
-  const std::string sd_file = table_path(dir, "sample_data", true);
-  std::unordered_map<std::string, int32_t> pose_needed;  // ego_pose token -> slot
-  std::vector<std::string> pose_first_user;              // slot -> a sample_data token using it
+void NuScenesTablesReader::sample_data() {  // key frames only
+  sd_file = table_path(dir, "sample_data", true);
   std::unordered_map<std::string, int32_t> sd_idx;
-  // the same ego_pose tokens, looked up without building a std::string for each of the ~2.6 M ego_pose records
-  std::deque<std::string> pose_keys;  // stable addresses for the views
-  std::unordered_map<std::string_view, int32_t> pose_by_view;
   t.sample_data_records_total = json::for_each_element(sd_file, [&](const json::Value& v, size_t i) {
     Rec r(sd_file, i, v);
     if (!r.boolean("is_key_frame")) return;
@@ -263,8 +277,9 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
     add_token<NuSampleData>(sd_idx, r, static_cast<int32_t>(t.sample_data.size()));
     t.sample_data.push_back(std::move(d));
   });
+}
 
-  // ---- ego_pose (only those referenced)
+void NuScenesTablesReader::ego_poses() {  // only those referenced
   const std::string pose_file = table_path(dir, "ego_pose", true);
   t.ego_poses.resize(pose_needed.size());
   std::vector<char> found(pose_needed.size(), 0);
@@ -290,8 +305,9 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
     if (!found[kv.second])
       SW_THROW(DataError, sd_file, ": sample_data ", pose_first_user[kv.second], ": ego_pose_token '", kv.first,
                "' is not a token of ego_pose.json");
+}
 
-  // ---- reverse index sample.data[channel]
+void NuScenesTablesReader::key_frames_by_channel() {  // reverse index sample.data[channel]
   for (size_t i = 0; i < t.sample_data.size(); ++i) {
     const NuSampleData& d = t.sample_data[i];
     int32_t sensor = t.calibrated_sensors[d.calibrated_sensor].sensor;
@@ -302,51 +318,72 @@ NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::stri
                  t.sensors[sensor].channel, " (", t.sample_data[e.second].token, ")");
     s.data.emplace_back(sensor, static_cast<int32_t>(i));
   }
+}
 
-  // ---- annotations (optional tables)
-  if (opts.annotations) {
-    std::string cat_file = table_path(dir, "category", false);
-    std::string inst_file = table_path(dir, "instance", false);
-    std::string ann_file = table_path(dir, "sample_annotation", false);
-    if (!ann_file.empty()) {
-      if (cat_file.empty()) SW_THROW(DataError, dir, "/category.json: missing (sample_annotation.json needs it)");
-      if (inst_file.empty()) SW_THROW(DataError, dir, "/instance.json: missing (sample_annotation.json needs it)");
-      std::unordered_map<std::string, int32_t> cat_idx, inst_idx, ann_idx;
-      json::for_each_element(cat_file, [&](const json::Value& v, size_t i) {
-        Rec r(cat_file, i, v);
-        add_token<NuCategory>(cat_idx, r, static_cast<int32_t>(t.categories.size()));
-        t.categories.push_back({std::string(r.token), r.str("name")});
-      });
-      json::for_each_element(inst_file, [&](const json::Value& v, size_t i) {
-        Rec r(inst_file, i, v);
-        add_token<NuInstance>(inst_idx, r, static_cast<int32_t>(t.instances.size()));
-        t.instances.push_back({std::string(r.token), resolve(cat_idx, r, "category_token", "category")});
-      });
-      json::for_each_element(ann_file, [&](const json::Value& v, size_t i) {
-        Rec r(ann_file, i, v);
-        NuAnnotation a;
-        a.token = std::string(r.token);
-        a.sample = resolve(t.sample_idx_, r, "sample_token", "sample");
-        a.instance = resolve(inst_idx, r, "instance_token", "instance");
-        a.translation = r.vec3("translation");
-        a.size = r.vec3("size");
-        a.rotation = r.quat("rotation");
-        a.num_lidar_pts = r.integer_or("num_lidar_pts", 0);
-        a.num_radar_pts = r.integer_or("num_radar_pts", 0);
-        a.visibility_token = r.str_or("visibility_token", "");
-        add_token<NuAnnotation>(ann_idx, r, static_cast<int32_t>(t.annotations.size()));
-        t.samples[a.sample].anns.push_back(static_cast<int32_t>(t.annotations.size()));
-        t.annotations.push_back(std::move(a));
-      });
-    }
-  }
+void NuScenesTablesReader::annotations() {  // optional tables
+  std::string cat_file = table_path(dir, "category", false);
+  std::string inst_file = table_path(dir, "instance", false);
+  std::string ann_file = table_path(dir, "sample_annotation", false);
+  if (ann_file.empty()) return;
+  if (cat_file.empty()) SW_THROW(DataError, dir, "/category.json: missing (sample_annotation.json needs it)");
+  if (inst_file.empty()) SW_THROW(DataError, dir, "/instance.json: missing (sample_annotation.json needs it)");
+  std::unordered_map<std::string, int32_t> cat_idx, inst_idx, ann_idx;
+  json::for_each_element(cat_file, [&](const json::Value& v, size_t i) {
+    Rec r(cat_file, i, v);
+    add_token<NuCategory>(cat_idx, r, static_cast<int32_t>(t.categories.size()));
+    t.categories.push_back({std::string(r.token), r.str("name")});
+  });
+  json::for_each_element(inst_file, [&](const json::Value& v, size_t i) {
+    Rec r(inst_file, i, v);
+    add_token<NuInstance>(inst_idx, r, static_cast<int32_t>(t.instances.size()));
+    t.instances.push_back({std::string(r.token), resolve(cat_idx, r, "category_token", "category")});
+  });
+  json::for_each_element(ann_file, [&](const json::Value& v, size_t i) {
+    Rec r(ann_file, i, v);
+    NuAnnotation a;
+    a.token = std::string(r.token);
+    a.sample = resolve(t.sample_idx_, r, "sample_token", "sample");
+    a.instance = resolve(inst_idx, r, "instance_token", "instance");
+    a.translation = r.vec3("translation");
+    a.size = r.vec3("size");
+    a.rotation = r.quat("rotation");
+    a.num_lidar_pts = r.integer_or("num_lidar_pts", 0);
+    a.num_radar_pts = r.integer_or("num_radar_pts", 0);
+    a.visibility_token = r.str_or("visibility_token", "");
+    add_token<NuAnnotation>(ann_idx, r, static_cast<int32_t>(t.annotations.size()));
+    t.samples[a.sample].anns.push_back(static_cast<int32_t>(t.annotations.size()));
+    t.annotations.push_back(std::move(a));
+  });
+}
+
+void NuScenesTablesReader::logs() {
   std::string log_file = table_path(dir, "log", false);
-  if (!log_file.empty()) {
-    json::for_each_element(log_file, [&](const json::Value& v, size_t i) {
-      Rec r(log_file, i, v);
-      t.logs.push_back({std::string(r.token), r.str_or("location", "")});
-    });
-  }
+  if (log_file.empty()) return;
+  json::for_each_element(log_file, [&](const json::Value& v, size_t i) {
+    Rec r(log_file, i, v);
+    t.logs.push_back({std::string(r.token), r.str_or("location", "")});
+  });
+}
+
+NuScenesTables NuScenesTables::load(const std::string& dataroot, const std::string& version,
+                                    const NuScenesLoadOptions& opts) {
+  NuScenesTables t;
+  t.dataroot = dataroot;
+  t.version = version;
+  const std::string dir = (fs::path(dataroot) / version).string();
+  if (!fs::is_directory(dir))
+    SW_THROW(DataError, dir, ": nuScenes table folder not found (data.dataroot='", dataroot, "', data.version='",
+             version, "')");
+  NuScenesTablesReader reader(t, dir);
+  reader.scenes();
+  reader.samples();
+  reader.link_scenes();
+  reader.sensors();
+  reader.sample_data();
+  reader.ego_poses();
+  reader.key_frames_by_channel();
+  if (opts.annotations) reader.annotations();
+  reader.logs();
   spdlog::debug("nuScenes {}: {} scenes, {} samples, {} key-frame sample_data of {}, {} annotations", dir,
                 t.scenes.size(), t.samples.size(), t.sample_data.size(), t.sample_data_records_total,
                 t.annotations.size());

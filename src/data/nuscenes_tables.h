@@ -138,6 +138,7 @@ class NuScenesTables {
   void rebuild_lookups();
 
  private:
+  friend class NuScenesTablesReader;  // load()'s steps, table by table (nuscenes_tables.cpp)
   std::unordered_map<std::string, int32_t> scene_idx_, sample_idx_, scene_name_idx_;
 };
 

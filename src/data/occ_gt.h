@@ -2,7 +2,7 @@
 #pragma once
 #include <torch/torch.h>
 
-#include "data/npz.h"
+#include "io/npz.h"
 
 namespace sw {
 

@@ -15,16 +15,6 @@ SparseWorld load_inference_model(const Config& cfg, const std::string& checkpoin
   return model;
 }
 
-torch::Device parse_device(const std::string& name) {
-  if (name == "cpu") return torch::kCPU;
-  if (name == "cuda" || name == "auto") {
-    if (torch::cuda::is_available()) return torch::kCUDA;
-    if (name == "auto") return torch::kCPU;
-    SW_THROW(ConfigError, "--device cuda: CUDA is not available in this build/machine");
-  }
-  SW_THROW(ConfigError, "--device must be cpu, cuda or auto, got '", name, "'");
-}
-
 InferenceSettings inference_settings(SparseWorld& model, const Config& cfg) {
   InferenceSettings s;
   // as evaluate_model(): stamps recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
@@ -34,7 +24,7 @@ InferenceSettings inference_settings(SparseWorld& model, const Config& cfg) {
   s.stamps = stamps_tensor(sched.assign(), torch::kCPU);
   s.forecast_steps = cfg.model.num_future_frames();
   s.temporal_mask = true;
-  s.vox = VoxelizeOptions::from_config(cfg.model, cfg.eval);
+  s.vox = VoxelizeOptions::from_config(cfg.model.pc_range, cfg.model.voxel_size, cfg.eval);
   s.thresholds = threshold_tensor(s.vox, torch::kCPU);
   return s;
 }

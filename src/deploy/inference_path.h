@@ -9,7 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "config/config.h"
+#include "core/device.h"
 #include "eval/voxelize.h"
 #include "models/sparse_world.h"
 
@@ -29,8 +30,6 @@ struct InferenceSettings {
 /// eval mode on `device`.
 SparseWorld load_inference_model(const Config& cfg, const std::string& checkpoint, const torch::Device& device);
 
-/// "cpu", "cuda" or "auto" (CUDA when available). Throws ConfigError for anything else or CUDA absent.
-torch::Device parse_device(const std::string& name);
 
 /// Settings of `model` (weights loaded: its num_stamps_all decides the stamps) under `cfg`
 /// (train.scheduling for the assignment, eval.* for voxelisation), exactly as evaluate_model() computes them.

@@ -11,7 +11,7 @@
 
 #include "core/error.h"
 #include "data/image.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/temporal.h"
 #include "eval/plan_eval.h"
 

@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "data/dataset.h"
 #include "deploy/frame_cache.h"
 #include "deploy/inference_path.h"

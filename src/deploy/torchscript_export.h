@@ -24,7 +24,7 @@
 
 #include <string>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "deploy/inference_path.h"
 #include "models/sparse_world.h"
 

@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "core/strings.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "eval/metric_tables.h"
 
 namespace sw {

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 
 namespace sw {
 

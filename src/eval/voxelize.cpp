@@ -10,7 +10,6 @@
 
 #include "core/error.h"
 #include "eval/eval_config.h"
-#include "models/model_config.h"
 #include "ops/cuda_ops.h"
 
 namespace sw {
@@ -62,11 +61,12 @@ void check_pair(const torch::Tensor& scores, const torch::Tensor& points, const 
 }
 }  // namespace
 
-VoxelizeOptions VoxelizeOptions::from_config(const ModelConfig& model, const EvalConfig& eval) {
+VoxelizeOptions VoxelizeOptions::from_config(const std::vector<double>& pc_range, double voxel_size,
+                                             const EvalConfig& eval) {
   VoxelizeOptions o;
-  SW_CHECK(model.pc_range.size() == 6, "model.pc_range needs 6 values, got ", model.pc_range.size());
-  for (size_t i = 0; i < 6; ++i) o.pc_range[i] = model.pc_range[i];
-  o.voxel_size = model.voxel_size;
+  SW_CHECK(pc_range.size() == 6, "model.pc_range needs 6 values, got ", pc_range.size());
+  for (size_t i = 0; i < 6; ++i) o.pc_range[i] = pc_range[i];
+  o.voxel_size = voxel_size;
   o.score_thr = eval.score_thr;
   o.ctr_dist_thr = eval.ctr_dist_thr;
   o.spread_thr = eval.spread_thr;

@@ -16,7 +16,6 @@
 namespace sw {
 
 struct EvalConfig;
-struct ModelConfig;
 
 struct VoxelizeOptions {
   std::array<double, 6> pc_range = {-40, -40, -1, 40, 40, 5.4};  ///< [xmin, ymin, zmin, xmax, ymax, zmax] (m)
@@ -28,8 +27,8 @@ struct VoxelizeOptions {
   double spread_thr = 0.1;    ///< normalised units: spread suppression radius for manmade / vegetation
   bool padding = true;        ///< morphological closing with restore (step 5)
 
-  /// pc_range / voxel_size from the model config, the rest from the eval config.
-  static VoxelizeOptions from_config(const ModelConfig& model, const EvalConfig& eval);
+  /// The grid of the model config (`model.pc_range`, 6 values; `model.voxel_size`), the rest from the eval config.
+  static VoxelizeOptions from_config(const std::vector<double>& pc_range, double voxel_size, const EvalConfig& eval);
   int64_t num_classes() const { return static_cast<int64_t>(score_thr.size()); }
   /// Grid size per axis, round((max - min) / voxel_size): (200, 200, 16) for the defaults.
   std::array<int64_t, 3> grid_dims() const;

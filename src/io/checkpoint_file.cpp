@@ -31,22 +31,16 @@ void CheckpointWriter::put_optimizer(const std::string& key, const torch::optim:
 void CheckpointWriter::commit(const std::string& path) {
   fs::path target(path);
   if (target.has_parent_path()) fs::create_directories(target.parent_path());
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const fs::path tmp = temporary_sibling(target);
   try {
-    archive_.save_to(tmp);
+    archive_.save_to(tmp.string());
   } catch (const std::exception& e) {
     std::error_code ec;
     fs::remove(tmp, ec);
     SW_THROW(Error, "cannot write checkpoint ", path, ": ", e.what());
   }
-  fsync_path(tmp, false);
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    SW_THROW(Error, "cannot move checkpoint into place at ", path, ": ", ec.message());
-  }
-  fsync_path(target.has_parent_path() ? target.parent_path().string() : ".", true);
+  fsync_path(tmp.string(), false);
+  move_into_place(tmp, target, "checkpoint");
 }
 
 CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {

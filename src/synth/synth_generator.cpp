@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <random>
 #include <thread>
@@ -371,239 +372,266 @@ void check_options(const SynthOptions& opt) {
              "semantic and splits, got '", v, "'");
 }
 
-// Writes the whole world into opt.out (an empty folder).
-SynthStats write_world(const SynthOptions& opt) {
-  auto t0 = std::chrono::steady_clock::now();
-  const uint64_t seed = opt.seed;
-  const int S = opt.scenes, N = opt.samples_per_scene;
-  const std::vector<std::string> channels = {"CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_FRONT_LEFT", "CAM_BACK",
+/// fn(i) for i in [0, n) on up to `threads` threads; the first exception stops the others' next tasks and is
+/// rethrown here.
+void parallel_for(int n, int threads, const std::function<void(int)>& fn) {
+  std::atomic<int> next{0};
+  std::vector<std::thread> pool;
+  std::mutex err_mu;
+  std::exception_ptr err;
+  for (int w = 0; w < std::min(threads, n); ++w)
+    pool.emplace_back([&] {
+      for (int task; (task = next++) < n;) {
+        try {
+          fn(task);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(err_mu);
+          if (!err) err = std::current_exception();
+          next = n;
+        }
+      }
+    });
+  for (auto& th : pool) th.join();
+  if (err) std::rethrow_exception(err);
+}
+
+const std::vector<std::string>& channels() {
+  static const std::vector<std::string> c = {"CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_FRONT_LEFT", "CAM_BACK",
                                              "CAM_BACK_LEFT", "CAM_BACK_RIGHT", kLidar};
-  int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  return c;
+}
 
-  // worlds (in parallel over scenes), then every key frame (in parallel over samples)
-  std::vector<World> worlds(static_cast<size_t>(S));
-  {
-    std::atomic<int> next{0};
-    std::vector<std::thread> pool;
-    std::mutex err_mu;
-    std::exception_ptr err;
-    for (int w = 0; w < std::min(threads, S); ++w)
-      pool.emplace_back([&] {
-        for (int s; (s = next++) < S;) {
-          try {
-            worlds[size_t(s)] = scene_world(opt, s);
-          } catch (...) {
-            std::lock_guard<std::mutex> lock(err_mu);
-            if (!err) err = std::current_exception();
-          }
-        }
-      });
-    for (auto& th : pool) th.join();
-    if (err) std::rethrow_exception(err);
+/// The files of key frame k of scene s: the camera JPEGs, the semantic maps, the LiDAR sweep, labels.npz.
+void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRender& r) {
+  const int64_t ts = key_frame_timestamp(s, k);
+  const fs::path out(opt.out);
+  for (size_t c = 0; c < r.cams.size(); ++c)
+    write_bytes((out / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
+                jpeg_bytes(r.images[c].rgb, r.images[c].width, r.images[c].height, opt.jpeg_quality));
+  if (opt.semantic_maps)
+    for (size_t c = 0; c < r.cams.size(); ++c) {
+      const CameraImage& im = r.images[c];
+      write_bytes((out / semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
+                  npz_bytes({{"semantics", {int64_t(im.height), int64_t(im.width)}, &im.cls}}));
+    }
+  if (opt.lidar_files) {
+    Pose e2l = lidar_to_ego().inverse();
+    std::string bin;
+    bin.reserve(r.lidar.size() * 20);
+    for (const LidarPoint& lp : r.lidar) {
+      Vec3 q = e2l.apply(lp.p_ego);
+      float v[5] = {float(q.x), float(q.y), float(q.z), lp.intensity, float(lp.ring)};
+      bin.append(reinterpret_cast<const char*>(v), sizeof(v));
+    }
+    write_bytes((out / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
   }
-  auto sample_token = [&](int s, int k) { return make_token(seed, "sample", s, k); };
-  auto sd_token = [&](int s, int k, int ch) { return make_token(seed, "sample_data", s, k, ch); };
+  std::vector<int64_t> shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
+  write_bytes((out / "gts" / scene_name(s) / make_token(opt.seed, "sample", s, k) / "labels.npz").string(),
+              npz_bytes({{"semantics", shape, &r.gt.semantics},
+                         {"mask_lidar", shape, &r.gt.mask_lidar},
+                         {"mask_camera", shape, &r.gt.mask_camera}}));
+}
 
-  std::vector<std::vector<SampleRender::Annotation>> anns(size_t(S) * N);
-  std::vector<Pose> poses(size_t(S) * N);
-  {
-    std::atomic<int> next{0};
-    int done = 0;
-    std::vector<std::thread> pool;
-    std::mutex err_mu, progress_mu;
-    std::exception_ptr err;
-    const int total = S * N;
-    for (int w = 0; w < std::min(threads, total); ++w)
-      pool.emplace_back([&] {
-        for (int task; (task = next++) < total;) {
-          try {
-            int s = task / N, k = task % N;
-            SampleRender r = render_sample(worlds[size_t(s)], k, opt);
-            int64_t ts = key_frame_timestamp(s, k);
-            for (size_t c = 0; c < r.cams.size(); ++c)
-              write_bytes((fs::path(opt.out) / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
-                          jpeg_bytes(r.images[c].rgb, r.images[c].width, r.images[c].height, opt.jpeg_quality));
-            if (opt.semantic_maps)
-              for (size_t c = 0; c < r.cams.size(); ++c) {
-                const CameraImage& im = r.images[c];
-                write_bytes((fs::path(opt.out) /
-                             semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
-                            npz_bytes({{"semantics", {int64_t(im.height), int64_t(im.width)}, &im.cls}}));
-              }
-            if (opt.lidar_files) {
-              Pose e2l = lidar_to_ego().inverse();
-              std::string bin;
-              bin.reserve(r.lidar.size() * 20);
-              for (const LidarPoint& lp : r.lidar) {
-                Vec3 q = e2l.apply(lp.p_ego);
-                float v[5] = {float(q.x), float(q.y), float(q.z), lp.intensity, float(lp.ring)};
-                bin.append(reinterpret_cast<const char*>(v), sizeof(v));
-              }
-              write_bytes((fs::path(opt.out) / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
-            }
-            std::vector<int64_t> shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
-            write_bytes((fs::path(opt.out) / "gts" / scene_name(s) / sample_token(s, k) / "labels.npz").string(),
-                        npz_bytes({{"semantics", shape, &r.gt.semantics},
-                                   {"mask_lidar", shape, &r.gt.mask_lidar},
-                                   {"mask_camera", shape, &r.gt.mask_camera}}));
-            anns[size_t(task)] = std::move(r.annotations);
-            poses[size_t(task)] = r.ego2world;
-            int d = 0;
-            {
-              std::lock_guard<std::mutex> lock(progress_mu);  // one on_progress call at a time, in order
-              d = ++done;
-              if (opt.on_progress) opt.on_progress(d, total);
-            }
-            if (d % 20 == 0 || d == total) spdlog::info("synth: {}/{} key frames", d, total);
-          } catch (...) {
-            std::lock_guard<std::mutex> lock(err_mu);
-            if (!err) err = std::current_exception();
-            next = total;
-          }
-        }
-      });
-    for (auto& th : pool) th.join();
-    if (err) std::rethrow_exception(err);
-  }
+/// The nuScenes v1.0 tables of the world, filled scene by scene, then written into <out>/<version>/.
+class WorldTables {
+ public:
+  explicit WorldTables(const SynthOptions& opt) : opt_(opt), seed_(opt.seed), N_(opt.samples_per_scene) {}
+  void add_static();
+  void add_scene(int s, const World& w, const Pose* poses);
+  void add_instances(int s, const World& w, const std::vector<SampleRender::Annotation>* anns);
+  void write() const;
 
-  // ---- tables ----
-  Table t_sensor, t_cs, t_log, t_scene, t_sample, t_sd, t_ego, t_inst, t_ann, t_cat, t_vis;
-  const std::vector<Camera> rig = make_camera_rig(opt.width, opt.height);
-  for (size_t ch = 0; ch < channels.size(); ++ch)
-    t_sensor.add({{"token", str_json(make_token(0, "sensor", int64_t(ch)))},
-                  {"channel", str_json(channels[ch])},
-                  {"modality", str_json(ch < 6 ? "camera" : "lidar")}});
+ private:
+  std::string sample_token(int s, int k) const { return make_token(seed_, "sample", s, k); }
+  std::string sd_token(int s, int k, int ch) const { return make_token(seed_, "sample_data", s, k, ch); }
+  const SynthOptions& opt_;
+  uint64_t seed_;
+  int N_;
+  Table t_sensor_, t_cs_, t_log_, t_scene_, t_sample_, t_sd_, t_ego_, t_inst_, t_ann_, t_cat_, t_vis_;
+};
+
+void WorldTables::add_static() {
+  const auto& ch_names = channels();
+  for (size_t ch = 0; ch < ch_names.size(); ++ch)
+    t_sensor_.add({{"token", str_json(make_token(0, "sensor", int64_t(ch)))},
+                   {"channel", str_json(ch_names[ch])},
+                   {"modality", str_json(ch < 6 ? "camera" : "lidar")}});
   const char* cat_names[] = {"human.pedestrian.adult", "movable_object.barrier", "movable_object.trafficcone",
                              "vehicle.bicycle", "vehicle.bus.rigid", "vehicle.car", "vehicle.construction",
                              "vehicle.motorcycle", "vehicle.trailer", "vehicle.truck"};
   const int cat_index[] = {2, 9, 12, 14, 16, 17, 18, 21, 22, 23};  // nuScenes-lidarseg indices
   for (int c = 0; c < 10; ++c)
-    t_cat.add({{"token", str_json(make_token(0, std::string("category:") + cat_names[c]))},
-               {"name", str_json(cat_names[c])},
-               {"description", str_json("synthetic")},
-               {"index", std::to_string(cat_index[c])}});
+    t_cat_.add({{"token", str_json(make_token(0, std::string("category:") + cat_names[c]))},
+                {"name", str_json(cat_names[c])},
+                {"description", str_json("synthetic")},
+                {"index", std::to_string(cat_index[c])}});
   const char* vis_level[] = {"v0-40", "v40-60", "v60-80", "v80-100"};
   for (int v = 0; v < 4; ++v)
-    t_vis.add({{"description", str_json(std::string("visibility of whole object is between ") + vis_level[v])},
-               {"token", str_json(std::to_string(v + 1))},
-               {"level", str_json(vis_level[v])}});
+    t_vis_.add({{"description", str_json(std::string("visibility of whole object is between ") + vis_level[v])},
+                {"token", str_json(std::to_string(v + 1))},
+                {"level", str_json(vis_level[v])}});
+}
 
-  for (int s = 0; s < S; ++s) {
-    const World& w = worlds[size_t(s)];
-    std::string scene_tok = make_token(seed, "scene", s), log_tok = make_token(seed, "log", s);
-    t_log.add({{"token", str_json(log_tok)},
-               {"logfile", str_json(log_name(opt, s))},
-               {"vehicle", str_json("synth")},
-               {"date_captured", str_json("2018-08-01")},
-               {"location", str_json("synth-city")}});
-    char desc[160];
-    std::snprintf(desc, sizeof(desc), "synthetic world: seed %llu, %d lane(s) per direction, blocks %.0f x %.0f m",
-                  (unsigned long long)seed, w.roads.lanes, w.roads.bx, w.roads.by);
-    t_scene.add({{"token", str_json(scene_tok)},
-                 {"log_token", str_json(log_tok)},
-                 {"nbr_samples", std::to_string(N)},
-                 {"first_sample_token", str_json(sample_token(s, 0))},
-                 {"last_sample_token", str_json(sample_token(s, N - 1))},
-                 {"name", str_json(scene_name(s))},
-                 {"description", str_json(desc)}});
-    for (size_t ch = 0; ch < channels.size(); ++ch) {
-      Pose p = ch < 6 ? rig[ch].sensor2ego : lidar_to_ego();
-      std::string K = "[]";
-      if (ch < 6) {
-        const Camera& c = rig[ch];
-        K = "[" + vec_json({c.fx, 0, c.cx}) + ", " + vec_json({0, c.fy, c.cy}) + ", " + vec_json({0, 0, 1}) + "]";
-      }
-      t_cs.add({{"token", str_json(make_token(seed, "calibrated_sensor", s, int64_t(ch)))},
-                {"sensor_token", str_json(make_token(0, "sensor", int64_t(ch)))},
-                {"translation", vec_json({p.t.x, p.t.y, p.t.z})},
-                {"rotation", quat_json(p.R)},
-                {"camera_intrinsic", K}});
+void WorldTables::add_scene(int s, const World& w, const Pose* poses) {
+  const auto& ch_names = channels();
+  const std::vector<Camera> rig = make_camera_rig(opt_.width, opt_.height);
+  std::string scene_tok = make_token(seed_, "scene", s), log_tok = make_token(seed_, "log", s);
+  t_log_.add({{"token", str_json(log_tok)},
+              {"logfile", str_json(log_name(opt_, s))},
+              {"vehicle", str_json("synth")},
+              {"date_captured", str_json("2018-08-01")},
+              {"location", str_json("synth-city")}});
+  char desc[160];
+  std::snprintf(desc, sizeof(desc), "synthetic world: seed %llu, %d lane(s) per direction, blocks %.0f x %.0f m",
+                (unsigned long long)seed_, w.roads.lanes, w.roads.bx, w.roads.by);
+  t_scene_.add({{"token", str_json(scene_tok)},
+                {"log_token", str_json(log_tok)},
+                {"nbr_samples", std::to_string(N_)},
+                {"first_sample_token", str_json(sample_token(s, 0))},
+                {"last_sample_token", str_json(sample_token(s, N_ - 1))},
+                {"name", str_json(scene_name(s))},
+                {"description", str_json(desc)}});
+  for (size_t ch = 0; ch < ch_names.size(); ++ch) {
+    Pose p = ch < 6 ? rig[ch].sensor2ego : lidar_to_ego();
+    std::string K = "[]";
+    if (ch < 6) {
+      const Camera& c = rig[ch];
+      K = "[" + vec_json({c.fx, 0, c.cx}) + ", " + vec_json({0, c.fy, c.cy}) + ", " + vec_json({0, 0, 1}) + "]";
     }
-    for (int k = 0; k < N; ++k) {
-      int64_t ts = key_frame_timestamp(s, k);
-      t_sample.add({{"token", str_json(sample_token(s, k))},
-                    {"timestamp", std::to_string(ts)},
-                    {"prev", str_json(k > 0 ? sample_token(s, k - 1) : "")},
-                    {"next", str_json(k + 1 < N ? sample_token(s, k + 1) : "")},
-                    {"scene_token", str_json(scene_tok)}});
-      const Pose& ep = poses[size_t(s) * N + k];
-      for (size_t ch = 0; ch < channels.size(); ++ch) {
-        std::string tok = sd_token(s, k, int(ch));
-        bool cam = ch < 6;
-        t_sd.add({{"token", str_json(tok)},
-                  {"sample_token", str_json(sample_token(s, k))},
-                  {"ego_pose_token", str_json(tok)},
-                  {"calibrated_sensor_token", str_json(make_token(seed, "calibrated_sensor", s, int64_t(ch)))},
-                  {"timestamp", std::to_string(ts)},
-                  {"fileformat", str_json(cam ? "jpg" : "pcd")},
-                  {"is_key_frame", "true"},
-                  {"height", std::to_string(cam ? opt.height : 0)},
-                  {"width", std::to_string(cam ? opt.width : 0)},
-                  {"filename", str_json(sensor_filename(opt, s, channels[ch], ts, cam ? ".jpg" : ".pcd.bin"))},
-                  {"prev", str_json(k > 0 ? sd_token(s, k - 1, int(ch)) : "")},
-                  {"next", str_json(k + 1 < N ? sd_token(s, k + 1, int(ch)) : "")}});
-        t_ego.add({{"token", str_json(tok)},
+    t_cs_.add({{"token", str_json(make_token(seed_, "calibrated_sensor", s, int64_t(ch)))},
+               {"sensor_token", str_json(make_token(0, "sensor", int64_t(ch)))},
+               {"translation", vec_json({p.t.x, p.t.y, p.t.z})},
+               {"rotation", quat_json(p.R)},
+               {"camera_intrinsic", K}});
+  }
+  for (int k = 0; k < N_; ++k) {
+    int64_t ts = key_frame_timestamp(s, k);
+    t_sample_.add({{"token", str_json(sample_token(s, k))},
                    {"timestamp", std::to_string(ts)},
-                   {"rotation", quat_json(ep.R)},
-                   {"translation", vec_json({ep.t.x, ep.t.y, ep.t.z})}});
-      }
-    }
-    // instances and their annotation chains
-    std::vector<std::vector<std::pair<int, SampleRender::Annotation>>> per_obj(w.objects.size());
-    for (int k = 0; k < N; ++k)
-      for (const auto& a : anns[size_t(s) * N + k]) per_obj[size_t(a.object)].push_back({k, a});
-    for (size_t i = 0; i < w.objects.size(); ++i) {
-      const auto& list = per_obj[i];
-      if (list.empty()) continue;
-      const Object& o = w.objects[i];
-      std::string inst = make_token(seed, "instance", s, int64_t(i));
-      auto ann_tok = [&](size_t n) { return make_token(seed, "sample_annotation", s, int64_t(i), list[n].first); };
-      t_inst.add({{"token", str_json(inst)},
-                  {"category_token", str_json(make_token(0, "category:" + o.category))},
-                  {"nbr_annotations", std::to_string(list.size())},
-                  {"first_annotation_token", str_json(ann_tok(0))},
-                  {"last_annotation_token", str_json(ann_tok(list.size() - 1))}});
-      for (size_t n = 0; n < list.size(); ++n) {
-        int k = list[n].first;
-        Pose2 p = w.object_pose(int(i), kKeyFrameDt * k);
-        double vf = list[n].second.visible_fraction;
-        int vis = vf < 0.4 ? 1 : (vf < 0.6 ? 2 : (vf < 0.8 ? 3 : 4));
-        t_ann.add({{"token", str_json(ann_tok(n))},
-                   {"sample_token", str_json(sample_token(s, k))},
-                   {"instance_token", str_json(inst)},
-                   {"visibility_token", str_json(std::to_string(vis))},
-                   {"attribute_tokens", "[]"},
-                   {"translation", vec_json({p.x, p.y, 0.5 * o.h})},
-                   {"size", vec_json({o.w, o.l, o.h})},
-                   {"rotation", quat_json(rot_z(p.yaw))},
-                   {"prev", str_json(n > 0 ? ann_tok(n - 1) : "")},
-                   {"next", str_json(n + 1 < list.size() ? ann_tok(n + 1) : "")},
-                   {"num_lidar_pts", std::to_string(list[n].second.num_lidar_pts)},
-                   {"num_radar_pts", "0"}});
-      }
+                   {"prev", str_json(k > 0 ? sample_token(s, k - 1) : "")},
+                   {"next", str_json(k + 1 < N_ ? sample_token(s, k + 1) : "")},
+                   {"scene_token", str_json(scene_tok)}});
+    const Pose& ep = poses[k];
+    for (size_t ch = 0; ch < ch_names.size(); ++ch) {
+      std::string tok = sd_token(s, k, int(ch));
+      bool cam = ch < 6;
+      t_sd_.add({{"token", str_json(tok)},
+                 {"sample_token", str_json(sample_token(s, k))},
+                 {"ego_pose_token", str_json(tok)},
+                 {"calibrated_sensor_token", str_json(make_token(seed_, "calibrated_sensor", s, int64_t(ch)))},
+                 {"timestamp", std::to_string(ts)},
+                 {"fileformat", str_json(cam ? "jpg" : "pcd")},
+                 {"is_key_frame", "true"},
+                 {"height", std::to_string(cam ? opt_.height : 0)},
+                 {"width", std::to_string(cam ? opt_.width : 0)},
+                 {"filename", str_json(sensor_filename(opt_, s, ch_names[ch], ts, cam ? ".jpg" : ".pcd.bin"))},
+                 {"prev", str_json(k > 0 ? sd_token(s, k - 1, int(ch)) : "")},
+                 {"next", str_json(k + 1 < N_ ? sd_token(s, k + 1, int(ch)) : "")}});
+      t_ego_.add({{"token", str_json(tok)},
+                  {"timestamp", std::to_string(ts)},
+                  {"rotation", quat_json(ep.R)},
+                  {"translation", vec_json({ep.t.x, ep.t.y, ep.t.z})}});
     }
   }
-  fs::path dir = fs::path(opt.out) / opt.version;
-  write_bytes((dir / "sensor.json").string(), t_sensor.text());
-  write_bytes((dir / "calibrated_sensor.json").string(), t_cs.text());
-  write_bytes((dir / "log.json").string(), t_log.text());
-  write_bytes((dir / "scene.json").string(), t_scene.text());
-  write_bytes((dir / "sample.json").string(), t_sample.text());
-  write_bytes((dir / "sample_data.json").string(), t_sd.text());
-  write_bytes((dir / "ego_pose.json").string(), t_ego.text());
-  write_bytes((dir / "instance.json").string(), t_inst.text());
-  write_bytes((dir / "sample_annotation.json").string(), t_ann.text());
-  write_bytes((dir / "category.json").string(), t_cat.text());
-  write_bytes((dir / "visibility.json").string(), t_vis.text());
+}
+
+void WorldTables::add_instances(int s, const World& w, const std::vector<SampleRender::Annotation>* anns) {
+  // instances and their annotation chains
+  std::vector<std::vector<std::pair<int, SampleRender::Annotation>>> per_obj(w.objects.size());
+  for (int k = 0; k < N_; ++k)
+    for (const auto& a : anns[k]) per_obj[size_t(a.object)].push_back({k, a});
+  for (size_t i = 0; i < w.objects.size(); ++i) {
+    const auto& list = per_obj[i];
+    if (list.empty()) continue;
+    const Object& o = w.objects[i];
+    std::string inst = make_token(seed_, "instance", s, int64_t(i));
+    auto ann_tok = [&](size_t n) { return make_token(seed_, "sample_annotation", s, int64_t(i), list[n].first); };
+    t_inst_.add({{"token", str_json(inst)},
+                 {"category_token", str_json(make_token(0, "category:" + o.category))},
+                 {"nbr_annotations", std::to_string(list.size())},
+                 {"first_annotation_token", str_json(ann_tok(0))},
+                 {"last_annotation_token", str_json(ann_tok(list.size() - 1))}});
+    for (size_t n = 0; n < list.size(); ++n) {
+      int k = list[n].first;
+      Pose2 p = w.object_pose(int(i), kKeyFrameDt * k);
+      double vf = list[n].second.visible_fraction;
+      int vis = vf < 0.4 ? 1 : (vf < 0.6 ? 2 : (vf < 0.8 ? 3 : 4));
+      t_ann_.add({{"token", str_json(ann_tok(n))},
+                  {"sample_token", str_json(sample_token(s, k))},
+                  {"instance_token", str_json(inst)},
+                  {"visibility_token", str_json(std::to_string(vis))},
+                  {"attribute_tokens", "[]"},
+                  {"translation", vec_json({p.x, p.y, 0.5 * o.h})},
+                  {"size", vec_json({o.w, o.l, o.h})},
+                  {"rotation", quat_json(rot_z(p.yaw))},
+                  {"prev", str_json(n > 0 ? ann_tok(n - 1) : "")},
+                  {"next", str_json(n + 1 < list.size() ? ann_tok(n + 1) : "")},
+                  {"num_lidar_pts", std::to_string(list[n].second.num_lidar_pts)},
+                  {"num_radar_pts", "0"}});
+    }
+  }
+}
+
+void WorldTables::write() const {
+  fs::path dir = fs::path(opt_.out) / opt_.version;
+  const std::pair<const char*, const Table*> tables[] = {
+      {"sensor", &t_sensor_},   {"calibrated_sensor", &t_cs_}, {"log", &t_log_},
+      {"scene", &t_scene_},     {"sample", &t_sample_},        {"sample_data", &t_sd_},
+      {"ego_pose", &t_ego_},    {"instance", &t_inst_},        {"sample_annotation", &t_ann_},
+      {"category", &t_cat_},    {"visibility", &t_vis_}};
+  for (const auto& [name, table] : tables) write_bytes((dir / (std::string(name) + ".json")).string(), table->text());
   write_bytes((dir / "attribute.json").string(), "[]\n");
   write_bytes((dir / "map.json").string(), "[]\n");
-  // splits/<name>.txt, one scene name a line (the loader's resolve_split format)
+}
+
+/// splits/<name>.txt, one scene name a line (the loader's resolve_split format)
+void write_splits(const SynthOptions& opt) {
+  const int S = opt.scenes;
   int nval = opt.val_scenes >= 0 ? std::min(opt.val_scenes, S) : (S == 1 ? 0 : (S + 3) / 4);
-  std::string train = "# synthetic train scenes (sparseworld synth --seed " + std::to_string(seed) + ")\n";
-  std::string val = "# synthetic val scenes (sparseworld synth --seed " + std::to_string(seed) + ")\n";
+  std::string train = "# synthetic train scenes (sparseworld synth --seed " + std::to_string(opt.seed) + ")\n";
+  std::string val = "# synthetic val scenes (sparseworld synth --seed " + std::to_string(opt.seed) + ")\n";
   for (int s = 0; s < S; ++s) (s < S - nval ? train : val) += scene_name(s) + "\n";
   write_bytes((fs::path(opt.out) / "splits" / "train.txt").string(), train);
   write_bytes((fs::path(opt.out) / "splits" / "val.txt").string(), val);
+}
+
+// Writes the whole world into opt.out (an empty folder).
+SynthStats write_world(const SynthOptions& opt) {
+  auto t0 = std::chrono::steady_clock::now();
+  const int S = opt.scenes, N = opt.samples_per_scene;
+  int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+
+  // worlds (in parallel over scenes), then every key frame (in parallel over samples)
+  std::vector<World> worlds(static_cast<size_t>(S));
+  parallel_for(S, threads, [&](int s) { worlds[size_t(s)] = scene_world(opt, s); });
+  std::vector<std::vector<SampleRender::Annotation>> anns(size_t(S) * N);
+  std::vector<Pose> poses(size_t(S) * N);
+  int done = 0;
+  std::mutex progress_mu;
+  const int total = S * N;
+  parallel_for(total, threads, [&](int task) {
+    int s = task / N, k = task % N;
+    SampleRender r = render_sample(worlds[size_t(s)], k, opt);
+    write_sample_files(opt, s, k, r);
+    anns[size_t(task)] = std::move(r.annotations);
+    poses[size_t(task)] = r.ego2world;
+    int d = 0;
+    {
+      std::lock_guard<std::mutex> lock(progress_mu);  // one on_progress call at a time, in order
+      d = ++done;
+      if (opt.on_progress) opt.on_progress(d, total);
+    }
+    if (d % 20 == 0 || d == total) spdlog::info("synth: {}/{} key frames", d, total);
+  });
+
+  WorldTables tables(opt);
+  tables.add_static();
+  for (int s = 0; s < S; ++s) {
+    tables.add_scene(s, worlds[size_t(s)], &poses[size_t(s) * N]);
+    tables.add_instances(s, worlds[size_t(s)], &anns[size_t(s) * N]);
+  }
+  tables.write();
+  write_splits(opt);
   SynthStats st;
   st.samples = S * N;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

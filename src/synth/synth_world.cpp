@@ -513,227 +513,221 @@ std::vector<Primitive> World::primitives_at(double t) const {
 
 // ---- generation ----------------------------------------------------------------------------------------------
 
-World make_world(const WorldOptions& opt) {
-  World w;
-  w.seed = hash_combine(opt.seed, uint64_t(opt.scene_index) + 1000);
-  Builder B{w, Rng(w.seed)};
+namespace {
+
+/// A block's rectangle [X0, X1] x [Y0, Y1] between road centre lines, and the inset of its inner area.
+struct Block {
+  double X0, X1, Y0, Y1;
+  double e;                    ///< half road + sidewalk: the inner rectangle starts this far from each centre line
+  double ix0, ix1, iy0, iy1;   ///< the inner rectangle
+};
+
+Block block_at(const RoadLayout& L, int64_t bi, int64_t bj) {
+  Block k;
+  k.X0 = L.x0 + double(bi) * L.bx, k.X1 = k.X0 + L.bx, k.Y0 = L.y0 + double(bj) * L.by, k.Y1 = k.Y0 + L.by;
+  k.e = L.half_road() + L.walk_w;
+  k.ix0 = k.X0 + k.e, k.ix1 = k.X1 - k.e, k.iy0 = k.Y0 + k.e, k.iy1 = k.Y1 - k.e;
+  return k;
+}
+
+/// Type 0: rows of buildings along the four sides.
+void add_buildings(Builder& B, const Block& k) {
   Rng& rng = B.rng;
-  RoadLayout& L = w.roads;
-  L.bx = rng.uniform(60, 110);
-  L.by = rng.uniform(60, 110);
-  L.lanes = rng.chance(0.4) ? 2 : 1;
-  L.walk_w = rng.uniform(2.5, 4.0);
-  L.x0 = std::round(rng.uniform(300, 1500));
-  L.y0 = std::round(rng.uniform(300, 1500));
-  make_route(w, rng, opt.duration_s);
-
-  double xmin = 1e18, xmax = -1e18, ymin = 1e18, ymax = -1e18;
-  for (size_t k = 0; k < w.ego.x.size(); ++k) {
-    xmin = std::min(xmin, w.ego.x[k]), xmax = std::max(xmax, w.ego.x[k]);
-    ymin = std::min(ymin, w.ego.y[k]), ymax = std::max(ymax, w.ego.y[k]);
+  double depth_max = std::min(20.0, 0.5 * (std::min(k.ix1 - k.ix0, k.iy1 - k.iy0)) - 1);
+  for (int side = 0; side < 4; ++side) {
+    bool horiz = side < 2;
+    double u0 = horiz ? k.ix0 + 0.5 : k.iy0 + depth_max + 1, u1 = horiz ? k.ix1 - 0.5 : k.iy1 - depth_max - 1;
+    double u = u0;
+    while (u < u1 - 6) {
+      double width = std::min(rng.uniform(8, 25), u1 - u);
+      double setback = rng.uniform(0.5, 5), depth = rng.uniform(8, depth_max), height = rng.uniform(5, 26);
+      double cx, cy;
+      side_point(side, k.X0, k.X1, k.Y0, k.Y1, u + 0.5 * width, k.e + setback + 0.5 * depth, &cx, &cy);
+      double len = horiz ? width : depth, wid = horiz ? depth : width;
+      B.w.scenery.push_back(make_box(15, cx, cy, -0.2, height, len, wid, 0, jitter(class_albedo()[15], rng, 0.1),
+                                     Texture::kFacade));
+      B.w.scenery.back().shell = 0.8;
+      u += width + (rng.chance(0.35) ? rng.uniform(2, 8) : 0.3);
+    }
   }
-  const double margin = 140;
-  w.region_xmin = xmin - margin, w.region_xmax = xmax + margin;
-  w.region_ymin = ymin - margin, w.region_ymax = ymax + margin;
-  const double hw = L.half_road(), walk = L.walk_w;
+}
 
-  // the lead vehicle on the ego lane
-  if (rng.chance(0.6)) {
+/// Type 1: a park of trees and bushes, sometimes a hedge.
+void add_park(Builder& B, const Block& k) {
+  Rng& rng = B.rng;
+  auto& scenery = B.w.scenery;
+  int n = int((k.ix1 - k.ix0) * (k.iy1 - k.iy0) / 110);
+  for (int q = 0; q < n; ++q) B.tree(rng.uniform(k.ix0 + 2, k.ix1 - 2), rng.uniform(k.iy0 + 2, k.iy1 - 2));
+  int nb = n / 2;
+  for (int q = 0; q < nb; ++q) {
+    double r = rng.uniform(0.6, 1.3);
+    scenery.push_back(make_sphere(16, rng.uniform(k.ix0 + 1, k.ix1 - 1), rng.uniform(k.iy0 + 1, k.iy1 - 1), 0.3 * r, r,
+                                  jitter(class_albedo()[16], rng, 0.12), Texture::kFoliage));
+  }
+  if (rng.chance(0.5)) {  // a hedge along the south edge with a gap
+    double g = rng.uniform(k.ix0 + 5, k.ix1 - 10);
+    scenery.push_back(make_box(16, 0.5 * (k.ix0 + g), k.iy0 + 0.6, 0, 1.1, g - k.ix0, 0.9, 0,
+                               jitter(class_albedo()[16], rng, 0.1), Texture::kFoliage));
+    scenery.push_back(make_box(16, 0.5 * (g + 4 + k.ix1), k.iy0 + 0.6, 0, 1.1, k.ix1 - g - 4, 0.9, 0,
+                               jitter(class_albedo()[16], rng, 0.1), Texture::kFoliage));
+  }
+}
+
+/// Type 2: a parking lot: rows of perpendicular parking, light poles, sometimes a construction vehicle or trailer.
+void add_parking_lot(Builder& B, const Block& k) {
+  Rng& rng = B.rng;
+  for (double yr = k.iy0 + 5; yr < k.iy1 - 4; yr += 7.5) {
+    for (double xr = k.ix0 + 3; xr < k.ix1 - 2; xr += 2.9) {
+      double u = rng.uniform();
+      if (u < 0.55) {
+        Motion m;
+        m.p0 = {xr, yr, (rng.chance(0.5) ? 0.5 : -0.5) * kPi + rng.uniform(-0.05, 0.05)};
+        B.add_object(4, m);
+      }
+    }
+    if (rng.chance(0.5)) B.pole(rng.uniform(k.ix0 + 2, k.ix1 - 2), yr + 3.6);
+  }
+  if (rng.chance(0.35)) {
     Motion m;
-    m.kind = Motion::kEgoPath;
-    m.lead_time = rng.uniform(1.0, 2.0);
-    m.lead_gap = rng.uniform(8, 12);
-    B.add_object(4, m);
+    m.p0 = {rng.uniform(k.ix0 + 6, k.ix1 - 6), k.iy1 - 3.0, rng.uniform(-0.2, 0.2)};
+    B.add_object(rng.chance(0.5) ? 5 : 9, m);
   }
-  const bool has_lead = !w.objects.empty();  // object 0
+}
 
-  // ---- blocks: buildings, parks, parking lots, and the kerb-side furniture of their four sides ----
-  int64_t bi0 = int64_t(std::floor((w.region_xmin - L.x0) / L.bx)), bi1 = int64_t(std::floor((w.region_xmax - L.x0) / L.bx));
-  int64_t bj0 = int64_t(std::floor((w.region_ymin - L.y0) / L.by)), bj1 = int64_t(std::floor((w.region_ymax - L.y0) / L.by));
-  for (int64_t bi = bi0; bi <= bi1; ++bi) {
-    for (int64_t bj = bj0; bj <= bj1; ++bj) {
-      Rng br(hash_combine(hash_combine(w.seed, uint64_t(bi)), uint64_t(bj) + 77));
-      std::swap(br, rng);  // builders draw from the block's own stream
-      double X0 = L.x0 + double(bi) * L.bx, X1 = X0 + L.bx, Y0 = L.y0 + double(bj) * L.by, Y1 = Y0 + L.by;
-      double e = hw + walk;
-      double ix0 = X0 + e, ix1 = X1 - e, iy0 = Y0 + e, iy1 = Y1 - e;  // inner rectangle
-      int type = block_type(bi, bj, w.seed);
-      if (type == 0) {
-        double depth_max = std::min(20.0, 0.5 * (std::min(ix1 - ix0, iy1 - iy0)) - 1);
-        for (int side = 0; side < 4; ++side) {
-          bool horiz = side < 2;
-          double u0 = horiz ? ix0 + 0.5 : iy0 + depth_max + 1, u1 = horiz ? ix1 - 0.5 : iy1 - depth_max - 1;
-          double u = u0;
-          while (u < u1 - 6) {
-            double width = std::min(rng.uniform(8, 25), u1 - u);
-            double setback = rng.uniform(0.5, 5), depth = rng.uniform(8, depth_max), height = rng.uniform(5, 26);
-            double cx, cy;
-            side_point(side, X0, X1, Y0, Y1, u + 0.5 * width, e + setback + 0.5 * depth, &cx, &cy);
-            double len = horiz ? width : depth, wid = horiz ? depth : width;
-            w.scenery.push_back(make_box(15, cx, cy, -0.2, height, len, wid, 0, jitter(class_albedo()[15], rng, 0.1),
-                                         Texture::kFacade));
-            w.scenery.back().shell = 0.8;
-            u += width + (rng.chance(0.35) ? rng.uniform(2, 8) : 0.3);
-          }
-        }
-      } else if (type == 1) {
-        int n = int((ix1 - ix0) * (iy1 - iy0) / 110);
-        for (int k = 0; k < n; ++k) B.tree(rng.uniform(ix0 + 2, ix1 - 2), rng.uniform(iy0 + 2, iy1 - 2));
-        int nb = n / 2;
-        for (int k = 0; k < nb; ++k) {
-          double r = rng.uniform(0.6, 1.3);
-          w.scenery.push_back(make_sphere(16, rng.uniform(ix0 + 1, ix1 - 1), rng.uniform(iy0 + 1, iy1 - 1), 0.3 * r, r,
-                                          jitter(class_albedo()[16], rng, 0.12), Texture::kFoliage));
-        }
-        if (rng.chance(0.5)) {  // a hedge along the south edge with a gap
-          double g = rng.uniform(ix0 + 5, ix1 - 10);
-          w.scenery.push_back(make_box(16, 0.5 * (ix0 + g), iy0 + 0.6, 0, 1.1, g - ix0, 0.9, 0,
-                                       jitter(class_albedo()[16], rng, 0.1), Texture::kFoliage));
-          w.scenery.push_back(make_box(16, 0.5 * (g + 4 + ix1), iy0 + 0.6, 0, 1.1, ix1 - g - 4, 0.9, 0,
-                                       jitter(class_albedo()[16], rng, 0.1), Texture::kFoliage));
-        }
-      } else {
-        // parking lot: rows of perpendicular parking, light poles, sometimes a construction vehicle or trailer
-        for (double yr = iy0 + 5; yr < iy1 - 4; yr += 7.5) {
-          for (double xr = ix0 + 3; xr < ix1 - 2; xr += 2.9) {
-            double u = rng.uniform();
-            if (u < 0.55) {
-              Motion m;
-              m.p0 = {xr, yr, (rng.chance(0.5) ? 0.5 : -0.5) * kPi + rng.uniform(-0.05, 0.05)};
-              B.add_object(4, m);
-            }
-          }
-          if (rng.chance(0.5)) B.pole(rng.uniform(ix0 + 2, ix1 - 2), yr + 3.6);
-        }
-        if (rng.chance(0.35)) {
-          Motion m;
-          m.p0 = {rng.uniform(ix0 + 6, ix1 - 6), iy1 - 3.0, rng.uniform(-0.2, 0.2)};
-          B.add_object(rng.chance(0.5) ? 5 : 9, m);
-        }
+/// The parking strip of one side: parked vehicles, cone groups, barrier rows.
+void add_parking_strip(Builder& B, const RoadLayout& L, const Block& k, int side, double ua, double ub) {
+  Rng& rng = B.rng;
+  const bool horiz = side < 2;
+  const double hw = L.half_road();
+  double dpark = L.lanes * L.lane_w + 0.5 * L.park_w;
+  double yaw = side_traffic_yaw(side);
+  double x, y;
+  for (double u = ua; u < ub - 7;) {
+    double r = rng.uniform();
+    Motion m;
+    if (r < 0.4) {
+      side_point(side, k.X0, k.X1, k.Y0, k.Y1, u + 3.2, dpark, &x, &y);
+      m.p0 = {x, y, yaw + rng.uniform(-0.04, 0.04)};
+      B.add_object(rng.chance(0.1) ? 10 : 4, m);
+      u += rng.chance(0.1) ? 10 : 6.5;
+    } else if (r < 0.45) {
+      for (int q = 0; q < 3; ++q) {
+        side_point(side, k.X0, k.X1, k.Y0, k.Y1, u + 1 + 1.6 * q, dpark + rng.uniform(-0.6, 0.6), &x, &y);
+        m.p0 = {x, y, rng.uniform(-kPi, kPi)};
+        B.add_object(8, m);
       }
-      // kerb-side furniture on the block's four sides
-      for (int side = 0; side < 4; ++side) {
-        bool horiz = side < 2;
-        double ua = (horiz ? X0 : Y0) + e + 2, ub = (horiz ? X1 : Y1) - e - 2;
-        double x, y;
-        if (rng.chance(0.65)) {
-          double sp = rng.uniform(8, 14);
-          for (double u = ua + rng.uniform(0, sp); u < ub; u += sp)
-            if (rng.chance(0.85)) side_point(side, X0, X1, Y0, Y1, u, hw + 0.7, &x, &y), B.tree(x, y);
-        }
-        double psp = rng.uniform(20, 30);
-        for (double u = ua + rng.uniform(0, psp); u < ub; u += psp) side_point(side, X0, X1, Y0, Y1, u, hw + 0.3, &x, &y), B.pole(x, y);
-        if (rng.chance(0.3)) {  // a bin or a kiosk ("others")
-          side_point(side, X0, X1, Y0, Y1, rng.uniform(ua, ub), hw + walk - 0.5, &x, &y);
-          w.scenery.push_back(make_box(0, x, y, 0, rng.uniform(0.9, 2.2), rng.uniform(0.6, 1.6), 0.6, horiz ? 0 : kPi / 2,
-                                       jitter(class_albedo()[0], rng, 0.1)));
-        }
-        // parking strip: parked vehicles, cone groups, barrier rows
-        double dpark = L.lanes * L.lane_w + 0.5 * L.park_w;
-        double yaw = side_traffic_yaw(side);
-        for (double u = ua; u < ub - 7;) {
-          double r = rng.uniform();
-          Motion m;
-          if (r < 0.4) {
-            side_point(side, X0, X1, Y0, Y1, u + 3.2, dpark, &x, &y);
-            m.p0 = {x, y, yaw + rng.uniform(-0.04, 0.04)};
-            B.add_object(rng.chance(0.1) ? 10 : 4, m);
-            u += rng.chance(0.1) ? 10 : 6.5;
-          } else if (r < 0.45) {
-            for (int k = 0; k < 3; ++k) {
-              side_point(side, X0, X1, Y0, Y1, u + 1 + 1.6 * k, dpark + rng.uniform(-0.6, 0.6), &x, &y);
-              m.p0 = {x, y, rng.uniform(-kPi, kPi)};
-              B.add_object(8, m);
-            }
-            u += 6;
-          } else if (r < 0.49) {
-            int nbar = rng.integer(3, 5);
-            for (int k = 0; k < nbar; ++k) {
-              side_point(side, X0, X1, Y0, Y1, u + 1.3 + 2.4 * k, hw - 0.45, &x, &y);
-              m.p0 = {x, y, horiz ? 0.0 : kPi / 2};
-              B.add_object(1, m);
-            }
-            u += 2.4 * nbar + 1;
-          } else {
-            u += 6;
-          }
-        }
+      u += 6;
+    } else if (r < 0.49) {
+      int nbar = rng.integer(3, 5);
+      for (int q = 0; q < nbar; ++q) {
+        side_point(side, k.X0, k.X1, k.Y0, k.Y1, u + 1.3 + 2.4 * q, hw - 0.45, &x, &y);
+        m.p0 = {x, y, horiz ? 0.0 : kPi / 2};
+        B.add_object(1, m);
       }
-      std::swap(br, rng);
+      u += 2.4 * nbar + 1;
+    } else {
+      u += 6;
     }
   }
-  size_t first_moving = w.objects.size();
+}
 
-  // ---- moving traffic on every lane of every road in the region ----
-  auto lane_agents = [&](bool horizontal, int64_t idx) {
-    double c0 = horizontal ? L.y0 + double(idx) * L.by : L.x0 + double(idx) * L.bx;
-    double a0 = horizontal ? w.region_xmin : w.region_ymin, a1 = horizontal ? w.region_xmax : w.region_ymax;
-    for (int dirn = 0; dirn < 2; ++dirn) {
-      double sign = dirn == 0 ? 1.0 : -1.0;
-      double yaw = horizontal ? (sign > 0 ? 0 : kPi) : (sign > 0 ? kPi / 2 : -kPi / 2);
-      for (int lane = 0; lane < L.lanes; ++lane) {
-        int n = int((a1 - a0) / 70.0 * rng.uniform(0.6, 1.4));
-        for (int k = 0; k < n; ++k) {
-          double u = rng.uniform();
-          int cls = u < 0.7 ? 4 : (u < 0.8 ? 10 : (u < 0.87 ? 3 : (u < 0.94 ? 6 : 2)));
-          if (cls == 2 && lane != L.lanes - 1) cls = 4;
-          double off = L.lane_w * (lane + 0.5) + (cls == 2 ? 1.0 : 0.0);  // right of the centre line
-          double along = rng.uniform(a0, a1);
-          Motion m;
-          m.kind = Motion::kLine;
-          // right of travel direction: horizontal +x -> -y, vertical +y -> +x
-          if (horizontal) m.p0 = {along, c0 - sign * off, yaw};
-          else m.p0 = {c0 + sign * off, along, yaw};
-          double vmax = cls == 2 ? 6.0 : (cls == 3 || cls == 10 ? 10.0 : 14.0);
-          m.speed = rng.chance(0.1) ? 0.0 : rng.uniform(cls == 2 ? 2.5 : 4.0, vmax);
-          m.accel = m.speed > 0 ? rng.uniform(-0.6, 0.6) : 0.0;
-          m.vmax = vmax;
-          B.add_object(cls, m);
-        }
-      }
+/// Kerb-side furniture on the block's four sides: street trees, light poles, a bin or kiosk, the parking strip.
+void add_kerb_side(Builder& B, const RoadLayout& L, const Block& k) {
+  Rng& rng = B.rng;
+  const double hw = L.half_road(), walk = L.walk_w;
+  for (int side = 0; side < 4; ++side) {
+    bool horiz = side < 2;
+    double ua = (horiz ? k.X0 : k.Y0) + k.e + 2, ub = (horiz ? k.X1 : k.Y1) - k.e - 2;
+    double x, y;
+    if (rng.chance(0.65)) {
+      double sp = rng.uniform(8, 14);
+      for (double u = ua + rng.uniform(0, sp); u < ub; u += sp)
+        if (rng.chance(0.85)) side_point(side, k.X0, k.X1, k.Y0, k.Y1, u, hw + 0.7, &x, &y), B.tree(x, y);
     }
-  };
-  for (int64_t j = bj0; j <= bj1 + 1; ++j) lane_agents(true, j);
-  for (int64_t i = bi0; i <= bi1 + 1; ++i) lane_agents(false, i);
-  size_t first_ped = w.objects.size();
+    double psp = rng.uniform(20, 30);
+    for (double u = ua + rng.uniform(0, psp); u < ub; u += psp)
+      side_point(side, k.X0, k.X1, k.Y0, k.Y1, u, hw + 0.3, &x, &y), B.pole(x, y);
+    if (rng.chance(0.3)) {  // a bin or a kiosk ("others")
+      side_point(side, k.X0, k.X1, k.Y0, k.Y1, rng.uniform(ua, ub), hw + walk - 0.5, &x, &y);
+      B.w.scenery.push_back(make_box(0, x, y, 0, rng.uniform(0.9, 2.2), rng.uniform(0.6, 1.6), 0.6, horiz ? 0 : kPi / 2,
+                                     jitter(class_albedo()[0], rng, 0.1)));
+    }
+    add_parking_strip(B, L, k, side, ua, ub);
+  }
+}
 
-  // ---- pedestrians: along sidewalks, and crossing at intersections ----
-  for (int64_t bi = bi0; bi <= bi1; ++bi) {
-    for (int64_t bj = bj0; bj <= bj1; ++bj) {
-      double X0 = L.x0 + double(bi) * L.bx, X1 = X0 + L.bx, Y0 = L.y0 + double(bj) * L.by, Y1 = Y0 + L.by;
-      for (int side = 0; side < 4; ++side) {
-        bool horiz = side < 2;
-        double ua = (horiz ? X0 : Y0) + 2, ub = (horiz ? X1 : Y1) - 2;
-        int n = int((ub - ua) / 30.0 * rng.uniform(0.3, 1.5));
-        for (int k = 0; k < n; ++k) {
-          double x, y;
-          side_point(side, X0, X1, Y0, Y1, rng.uniform(ua, ub), rng.uniform(hw + 1.5, hw + walk - 0.4), &x, &y);
-          Motion m;
-          m.kind = Motion::kLine;
-          double along = horiz ? 0.0 : kPi / 2;
-          m.p0 = {x, y, along + (rng.chance(0.5) ? 0 : kPi)};
-          m.speed = rng.chance(0.25) ? 0.0 : rng.uniform(0.8, 1.6);
-          m.vmax = 2.0;
-          B.add_object(7, m);
-        }
-      }
-      if (rng.chance(0.35)) {  // a pedestrian crossing the vertical road at x = X0 south of the node (X0, Y0)
+/// Moving traffic on every lane of the road at index `idx` (horizontal: y = y0 + idx * by).
+void add_lane_traffic(Builder& B, bool horizontal, int64_t idx) {
+  World& w = B.w;
+  Rng& rng = B.rng;
+  const RoadLayout& L = w.roads;
+  double c0 = horizontal ? L.y0 + double(idx) * L.by : L.x0 + double(idx) * L.bx;
+  double a0 = horizontal ? w.region_xmin : w.region_ymin, a1 = horizontal ? w.region_xmax : w.region_ymax;
+  for (int dirn = 0; dirn < 2; ++dirn) {
+    double sign = dirn == 0 ? 1.0 : -1.0;
+    double yaw = horizontal ? (sign > 0 ? 0 : kPi) : (sign > 0 ? kPi / 2 : -kPi / 2);
+    for (int lane = 0; lane < L.lanes; ++lane) {
+      int n = int((a1 - a0) / 70.0 * rng.uniform(0.6, 1.4));
+      for (int k = 0; k < n; ++k) {
+        double u = rng.uniform();
+        int cls = u < 0.7 ? 4 : (u < 0.8 ? 10 : (u < 0.87 ? 3 : (u < 0.94 ? 6 : 2)));
+        if (cls == 2 && lane != L.lanes - 1) cls = 4;
+        double off = L.lane_w * (lane + 0.5) + (cls == 2 ? 1.0 : 0.0);  // right of the centre line
+        double along = rng.uniform(a0, a1);
         Motion m;
         m.kind = Motion::kLine;
-        double dir = rng.chance(0.5) ? 1.0 : -1.0;
-        m.p0 = {X0 - dir * (hw + 1.0), Y0 + hw + 1.5, dir > 0 ? 0.0 : kPi};
-        m.speed = rng.uniform(1.0, 1.6);
-        m.vmax = 2.0;
-        m.t_stop = (2 * hw + 2.0) / m.speed;
-        B.add_object(7, m);
+        // right of travel direction: horizontal +x -> -y, vertical +y -> +x
+        if (horizontal) m.p0 = {along, c0 - sign * off, yaw};
+        else m.p0 = {c0 + sign * off, along, yaw};
+        double vmax = cls == 2 ? 6.0 : (cls == 3 || cls == 10 ? 10.0 : 14.0);
+        m.speed = rng.chance(0.1) ? 0.0 : rng.uniform(cls == 2 ? 2.5 : 4.0, vmax);
+        m.accel = m.speed > 0 ? rng.uniform(-0.6, 0.6) : 0.0;
+        m.vmax = vmax;
+        B.add_object(cls, m);
       }
     }
   }
+}
 
-  // ---- drop moving agents that would drive through the ego vehicle, the lead car or each other ----
+/// Pedestrians of one block: along its sidewalks, and sometimes one crossing at its south-west node.
+void add_pedestrians(Builder& B, const Block& k) {
+  Rng& rng = B.rng;
+  const RoadLayout& L = B.w.roads;
+  const double hw = L.half_road(), walk = L.walk_w;
+  for (int side = 0; side < 4; ++side) {
+    bool horiz = side < 2;
+    double ua = (horiz ? k.X0 : k.Y0) + 2, ub = (horiz ? k.X1 : k.Y1) - 2;
+    int n = int((ub - ua) / 30.0 * rng.uniform(0.3, 1.5));
+    for (int q = 0; q < n; ++q) {
+      double x, y;
+      side_point(side, k.X0, k.X1, k.Y0, k.Y1, rng.uniform(ua, ub), rng.uniform(hw + 1.5, hw + walk - 0.4), &x, &y);
+      Motion m;
+      m.kind = Motion::kLine;
+      double along = horiz ? 0.0 : kPi / 2;
+      m.p0 = {x, y, along + (rng.chance(0.5) ? 0 : kPi)};
+      m.speed = rng.chance(0.25) ? 0.0 : rng.uniform(0.8, 1.6);
+      m.vmax = 2.0;
+      B.add_object(7, m);
+    }
+  }
+  if (rng.chance(0.35)) {  // a pedestrian crossing the vertical road at x = X0 south of the node (X0, Y0)
+    Motion m;
+    m.kind = Motion::kLine;
+    double dir = rng.chance(0.5) ? 1.0 : -1.0;
+    m.p0 = {k.X0 - dir * (hw + 1.0), k.Y0 + hw + 1.5, dir > 0 ? 0.0 : kPi};
+    m.speed = rng.uniform(1.0, 1.6);
+    m.vmax = 2.0;
+    m.t_stop = (2 * hw + 2.0) / m.speed;
+    B.add_object(7, m);
+  }
+}
+
+/// Drop the moving agents (from `first_moving`; pedestrians from `first_ped`) that would drive through the ego
+/// vehicle, the lead car (object 0 when `has_lead`) or, on the same lane line, each other.
+void drop_clashing_agents(World& w, double duration_s, size_t first_moving, size_t first_ped, bool has_lead) {
   std::vector<char> keep(w.objects.size(), 1);
   std::vector<double> times;
-  for (double t = 0; t <= opt.duration_s + 1e-9; t += 0.25) times.push_back(t);
+  for (double t = 0; t <= duration_s + 1e-9; t += 0.25) times.push_back(t);
   auto clash = [&](int a, int b, double min_d) {
     for (double t : times) {
       Pose2 pa = w.object_pose(a, t), pb = w.object_pose(b, t);
@@ -768,6 +762,68 @@ World make_world(const WorldOptions& opt) {
   for (size_t a = 0; a < w.objects.size(); ++a)
     if (keep[a]) kept.push_back(w.objects[a]);
   w.objects = std::move(kept);
+}
+
+}  // namespace
+
+World make_world(const WorldOptions& opt) {
+  World w;
+  w.seed = hash_combine(opt.seed, uint64_t(opt.scene_index) + 1000);
+  Builder B{w, Rng(w.seed)};
+  Rng& rng = B.rng;
+  RoadLayout& L = w.roads;
+  L.bx = rng.uniform(60, 110);
+  L.by = rng.uniform(60, 110);
+  L.lanes = rng.chance(0.4) ? 2 : 1;
+  L.walk_w = rng.uniform(2.5, 4.0);
+  L.x0 = std::round(rng.uniform(300, 1500));
+  L.y0 = std::round(rng.uniform(300, 1500));
+  make_route(w, rng, opt.duration_s);
+
+  double xmin = 1e18, xmax = -1e18, ymin = 1e18, ymax = -1e18;
+  for (size_t k = 0; k < w.ego.x.size(); ++k) {
+    xmin = std::min(xmin, w.ego.x[k]), xmax = std::max(xmax, w.ego.x[k]);
+    ymin = std::min(ymin, w.ego.y[k]), ymax = std::max(ymax, w.ego.y[k]);
+  }
+  const double margin = 140;
+  w.region_xmin = xmin - margin, w.region_xmax = xmax + margin;
+  w.region_ymin = ymin - margin, w.region_ymax = ymax + margin;
+
+  // the lead vehicle on the ego lane
+  if (rng.chance(0.6)) {
+    Motion m;
+    m.kind = Motion::kEgoPath;
+    m.lead_time = rng.uniform(1.0, 2.0);
+    m.lead_gap = rng.uniform(8, 12);
+    B.add_object(4, m);
+  }
+  const bool has_lead = !w.objects.empty();  // object 0
+
+  // ---- blocks: buildings, parks, parking lots, and the kerb-side furniture of their four sides ----
+  int64_t bi0 = int64_t(std::floor((w.region_xmin - L.x0) / L.bx)), bi1 = int64_t(std::floor((w.region_xmax - L.x0) / L.bx));
+  int64_t bj0 = int64_t(std::floor((w.region_ymin - L.y0) / L.by)), bj1 = int64_t(std::floor((w.region_ymax - L.y0) / L.by));
+  for (int64_t bi = bi0; bi <= bi1; ++bi) {
+    for (int64_t bj = bj0; bj <= bj1; ++bj) {
+      Rng br(hash_combine(hash_combine(w.seed, uint64_t(bi)), uint64_t(bj) + 77));
+      std::swap(br, rng);  // builders draw from the block's own stream
+      const Block k = block_at(L, bi, bj);
+      const int type = block_type(bi, bj, w.seed);
+      if (type == 0) add_buildings(B, k);
+      else if (type == 1) add_park(B, k);
+      else add_parking_lot(B, k);
+      add_kerb_side(B, L, k);
+      std::swap(br, rng);
+    }
+  }
+  const size_t first_moving = w.objects.size();
+  // ---- moving traffic on every lane of every road in the region ----
+  for (int64_t j = bj0; j <= bj1 + 1; ++j) add_lane_traffic(B, true, j);
+  for (int64_t i = bi0; i <= bi1 + 1; ++i) add_lane_traffic(B, false, i);
+  const size_t first_ped = w.objects.size();
+  // ---- pedestrians: along sidewalks, and crossing at intersections ----
+  for (int64_t bi = bi0; bi <= bi1; ++bi)
+    for (int64_t bj = bj0; bj <= bj1; ++bj) add_pedestrians(B, block_at(L, bi, bj));
+  drop_clashing_agents(w, opt.duration_s, first_moving, first_ped, has_lead);
   return w;
 }
 

@@ -13,13 +13,13 @@
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/image.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/photometric.h"
 #include "data/temporal.h"
 #include "eval/occ_metrics.h"
 #include "models/resnet.h"
 #include "synth/synth_generator.h"
-#include "train/bench_common.h"
+#include "core/device.h"
 #include "io/checkpoint_file.h"
 #include "train/multi_tensor_adamw.h"
 
@@ -165,10 +165,57 @@ std::string BackbonePretrainReport::json() const {
   return o.str();
 }
 
+namespace {
+
+/// The held-out images with the test transform and BatchNorm's running statistics: pixel accuracy, the majority
+/// share and the IoU per class present (sky included) into `rep`.
+void score_held_out(ResNet& net, SegHead& head, const std::vector<SegImage>& val_imgs, const Config& cfg,
+                    const BackbonePretrainOptions& opt, int gh, int gw, const torch::Device& dev,
+                    BackbonePretrainReport& rep) {
+  torch::NoGradGuard ng;
+  net->eval();
+  head->eval();
+  const size_t n = std::min(val_imgs.size(), size_t(opt.eval_images));
+  OccConfusion conf(kSegClasses);  // hist[label, prediction]; sky (17) takes the place of free
+  for (size_t first = 0; first < n; first += size_t(opt.batch)) {
+    std::vector<size_t> idx;
+    for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
+      idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
+    Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, 0);
+    const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu();
+    conf.add(b.labels.clamp_max(kSegClasses - 1), pred, b.labels.ne(kIgnore), "pretrain-backbone held-out batch");
+  }
+  // IoU over the classes present in the labels (a class only predicted is not scored), sky included
+  rep.val_class_iou = conf.per_class_iou();
+  double total = 0, diag = 0, majority = 0, iou_sum = 0;
+  int present = 0;
+  for (int k = 0; k < kSegClasses; ++k) {
+    double row = 0;
+    for (int j = 0; j < kSegClasses; ++j) row += double(conf.at(k, j));
+    total += row;
+    diag += double(conf.at(k, k));
+    majority = std::max(majority, row);
+    if (row > 0) {
+      iou_sum += rep.val_class_iou[size_t(k)];
+      ++present;
+    } else {
+      rep.val_class_iou[size_t(k)] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+  rep.val_pixel_accuracy = diag / std::max(1.0, total);
+  rep.val_majority_share = majority / std::max(1.0, total);
+  rep.val_miou = present ? iou_sum / present : 0;
+  spdlog::info("pretrain-backbone: held-out {} images: pixel accuracy {:.3f} (majority class {:.3f}), mIoU {:.3f} "
+               "over {} classes",
+               n, rep.val_pixel_accuracy, rep.val_majority_share, rep.val_miou, present);
+}
+
+}  // namespace
+
 BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretrainOptions& opt) {
   SW_CHECK(!opt.out.empty(), "pretrain-backbone: --out is required");
   SW_CHECK(opt.steps > 0 && opt.batch > 0, "pretrain-backbone: --steps and --batch must be positive");
-  const torch::Device dev = bench::resolve_device(opt.device);
+  const torch::Device dev = parse_device(opt.device);
   const auto tables = load_tables(cfg.data);
   const std::vector<SegImage> train_imgs = split_images(*tables, cfg.data.train_split);
   std::vector<SegImage> val_imgs;
@@ -250,44 +297,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   }
   rep.steps = opt.steps;
 
-  if (!val_imgs.empty()) {  // held-out images, test transform, BatchNorm running statistics
-    torch::NoGradGuard ng;
-    net->eval();
-    head->eval();
-    const size_t n = std::min(val_imgs.size(), size_t(opt.eval_images));
-    OccConfusion conf(kSegClasses);  // hist[label, prediction]; sky (17) takes the place of free
-    for (size_t first = 0; first < n; first += size_t(opt.batch)) {
-      std::vector<size_t> idx;
-      for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
-        idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
-      Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, 0);
-      const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu();
-      conf.add(b.labels.clamp_max(kSegClasses - 1), pred, b.labels.ne(kIgnore), "pretrain-backbone held-out batch");
-    }
-    // IoU over the classes present in the labels (a class only predicted is not scored), sky included
-    rep.val_class_iou = conf.per_class_iou();
-    double total = 0, diag = 0, majority = 0, iou_sum = 0;
-    int present = 0;
-    for (int k = 0; k < kSegClasses; ++k) {
-      double row = 0;
-      for (int j = 0; j < kSegClasses; ++j) row += double(conf.at(k, j));
-      total += row;
-      diag += double(conf.at(k, k));
-      majority = std::max(majority, row);
-      if (row > 0) {
-        iou_sum += rep.val_class_iou[size_t(k)];
-        ++present;
-      } else {
-        rep.val_class_iou[size_t(k)] = std::numeric_limits<double>::quiet_NaN();
-      }
-    }
-    rep.val_pixel_accuracy = diag / std::max(1.0, total);
-    rep.val_majority_share = majority / std::max(1.0, total);
-    rep.val_miou = present ? iou_sum / present : 0;
-    spdlog::info("pretrain-backbone: held-out {} images: pixel accuracy {:.3f} (majority class {:.3f}), mIoU {:.3f} "
-                 "over {} classes",
-                 n, rep.val_pixel_accuracy, rep.val_majority_share, rep.val_miou, present);
-  }
+  if (!val_imgs.empty()) score_held_out(net, head, val_imgs, cfg, opt, gh, gw, dev, rep);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   net->to(torch::kCPU);

@@ -12,7 +12,7 @@
 
 #include "core/error.h"
 #include "core/strings.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "io/atomic_file.h"
 #include "train/evaluator.h"
 
@@ -47,7 +47,7 @@ namespace {
 /// Make `alias` name the file `target` (same folder) atomically: built under a temporary name, then renamed
 /// over the old alias, so a reader always finds the old or the new one.
 void publish_alias(const fs::path& target, const fs::path& alias, bool symbolic) {
-  const fs::path tmp = alias.string() + ".tmp." + std::to_string(::getpid());
+  const fs::path tmp = temporary_sibling(alias);
   std::error_code ec;
   fs::remove(tmp, ec);
   ec.clear();
@@ -62,15 +62,8 @@ void publish_alias(const fs::path& target, const fs::path& alias, bool symbolic)
     if (!ec) fsync_path(tmp.string(), false);
   }
   if (ec) SW_THROW(Error, "cannot make ", alias.string(), " for ", target.string(), ": ", ec.message());
-  fs::rename(tmp, alias, ec);
-  if (ec) {
-    const std::string why = ec.message();
-    fs::remove(tmp, ec);
-    SW_THROW(Error, "cannot move ", tmp.string(), " into place at ", alias.string(), ": ", why);
-  }
-  fsync_path(alias.parent_path().string(), true);
+  move_into_place(tmp, alias, "the link");
 }
-
 
 std::string json_quoted(const std::string& s) {
   std::string out = "\"";

@@ -7,11 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
 #include "data/dataset.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/occ_gt.h"
 #include "data/nuscenes_tables.h"
 #include "eval/metric_tables.h"
@@ -100,248 +101,321 @@ void check_model_eval_config(const Config& cfg) {
              "(eval --save-predictions) and run eval-occ --mask ", cfg.eval.mask);
 }
 
-EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
-  check_model_eval_config(cfg);
-  const std::string split = opts.split.empty() ? cfg.data.val_split : opts.split;
-  const torch::Device device = model->parameters().front().device();
-  auto tables = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
+namespace {
+
+/// One evaluation of a model on a split: the set-up, the per-sample accumulation, the scores, the report files
+/// and the log lines, as parts of evaluate_model().
+class EvalRun {
+ public:
+  EvalRun(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts);
+  void add_sample(int64_t i);
+  EvalSummary summary() const;
+  void add_planning(EvalSummary& sum);
+  void write_reports(EvalSummary& sum) const;
+  void log_summary(const EvalSummary& sum) const;
+  int64_t size() const { return n_; }
+  void finish_predictions() const;
+
+ private:
+  void add_point_classes(const torch::Tensor& logits, const torch::Tensor& points, const torch::Tensor& occ0);
+  void blank_camera_check(const SparseWorldInputs& in, const torch::Tensor& cur_logits, const torch::Tensor& pred0);
+  void save_grids(const std::map<int64_t, torch::Tensor>& pred, const std::string& token) const;
+  void add_point_class_scalars(EvalSummary& sum) const;
+
+  SparseWorld& model_;
+  const Config& cfg_;
+  const EvalRunOptions& opts_;
+  std::string split_;
+  torch::Device device_;
+  std::shared_ptr<const NuScenesTables> tables_;
+  std::unique_ptr<OccDataset> dataset_;
+  int64_t n_ = 0;
+  int64_t F_ = 0;
+  torch::Tensor stamps_, current_rows_;
+  VoxelizeOptions vox_;
+  ForecastOccEvaluator ev_, copy_baseline_;
+  std::map<int64_t, ScoreDiagnostics> score_diag_;  // per horizon (eval/score_diagnostics.h)
+  std::map<int64_t, int64_t> pred_occupied_;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
+  std::map<std::string, torch::Tensor> plan_preds_;  // current LiDAR frame (planning metrics)
+  std::map<std::string, torch::Tensor> plan_ego_;    // current ego frame (trajectories.json, for visualize)
+  std::optional<PlanEvalReport> plan_;
+  double image_score_change_ = 0, image_voxel_change_ = 0;  // the blank-camera diagnostic of the first sample
+  // Threshold-free semantics of the current frame: every predicted point's arg-max class against the label of its
+  // nearest GT point (the loss's target), per target class, summed over samples.
+  std::vector<int64_t> point_targets_, point_hits_;
+};
+
+EvalRun::EvalRun(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts)
+    : model_(model),
+      cfg_(cfg),
+      opts_(opts),
+      split_(opts.split.empty() ? cfg.data.val_split : opts.split),
+      device_(model->parameters().front().device()),
+      vox_(VoxelizeOptions::from_config(cfg.model.pc_range, cfg.model.voxel_size, cfg.eval)),
+      ev_(cfg.eval.horizons),
+      copy_baseline_(cfg.eval.horizons),
+      point_targets_(occ::kNumLabels - 1, 0),
+      point_hits_(occ::kNumLabels - 1, 0) {
+  tables_ = load_tables(cfg.data);  // parsed JSON index, cached next to the tables (data.cache_index)
   TemporalOptions temporal;
   temporal.num_frames = static_cast<int>(cfg.model.num_frames);
   temporal.num_future = static_cast<int>(cfg.model.num_future_frames());
-  OccDataset dataset(tables, cfg.data, temporal, split, /*train=*/false);
-  SW_CHECK(dataset.size() > 0, "evaluation split '", split, "' has no samples");
-  const int64_t n = opts.max_samples > 0 ? std::min<int64_t>(opts.max_samples, dataset.size()) : dataset.size();
-  const int64_t F = cfg.model.num_future_frames();
+  dataset_ = std::make_unique<OccDataset>(tables_, cfg.data, temporal, split_, /*train=*/false);
+  SW_CHECK(dataset_->size() > 0, "evaluation split '", split_, "' has no samples");
+  n_ = opts.max_samples > 0 ? std::min<int64_t>(opts.max_samples, dataset_->size()) : dataset_->size();
+  F_ = cfg.model.num_future_frames();
   for (auto h : cfg.eval.horizons)
-    SW_CHECK(h <= F, "eval.horizons has offset ", h, " but the model forecasts only ", F, " frames");
-
+    SW_CHECK(h <= F_, "eval.horizons has offset ", h, " but the model forecasts only ", F_, " frames");
   // stamps at test time: recomputed from the checkpoint's TASS matrix (docs/model.md §7.3)
-  const std::vector<int64_t> caps = cfg.model.stamp_capacities();
-  TemporalScheduler sched(cfg.train.scheduling, caps);
+  TemporalScheduler sched(cfg.train.scheduling, cfg.model.stamp_capacities());
   sched.counts().copy_(model->num_stamps_all.to(torch::kCPU));
-  const auto stamps_vec = sched.assign();
-  const torch::Tensor stamps = stamps_tensor(stamps_vec, device);
-  const torch::Tensor current_rows = torch::nonzero(stamps == 0).reshape({-1});
-  const VoxelizeOptions vox = VoxelizeOptions::from_config(cfg.model, cfg.eval);
+  stamps_ = stamps_tensor(sched.assign(), device_);
+  current_rows_ = torch::nonzero(stamps_ == 0).reshape({-1});
+  for (auto h : cfg.eval.horizons) score_diag_.emplace(h, ScoreDiagnostics(vox_));
+}
 
-  ForecastOccEvaluator ev(cfg.eval.horizons), copy_baseline(cfg.eval.horizons);
-  std::map<int64_t, ScoreDiagnostics> score_diag;  // per horizon (eval/score_diagnostics.h)
-  for (auto h : cfg.eval.horizons) score_diag.emplace(h, ScoreDiagnostics(vox));
-  std::map<int64_t, int64_t> pred_occupied;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
-  std::map<std::string, torch::Tensor> plan_preds;  // current LiDAR frame (planning metrics)
-  std::map<std::string, torch::Tensor> plan_ego;    // current ego frame (trajectories.json, for visualize)
-  double image_score_change = 0, image_voxel_change = 0;  // the blank-camera diagnostic of the first sample
-  // Threshold-free semantics of the current frame: every predicted point's arg-max class against the label of its
-  // nearest GT point (the loss's target), per target class, summed over samples.
-  std::vector<int64_t> point_targets(occ::kNumLabels - 1, 0), point_hits(occ::kNumLabels - 1, 0);
-  model->eval();
-  torch::NoGradGuard ng;
-  Progress progress("eval " + split, n, 10, opts.progress);
-  for (int64_t i = 0; i < n; ++i) {
-    const int64_t idx = n == static_cast<int64_t>(dataset.size()) ? i : i * static_cast<int64_t>(dataset.size()) / n;
-    LoadedSample s = dataset.get(static_cast<size_t>(idx), 0);
-    SW_CHECK(s.occ.defined(), "sample ", s.token, " has no Occ3D GT (data.occ_root)");
-    SparseWorldInputs in;
-    in.images = s.images.unsqueeze(0).to(device);
-    in.ego2img = s.ego2img.unsqueeze(0).to(device);
-    in.ego_state = s.ego_state.unsqueeze(0).to(device);
-    in.stamps = stamps;
-    in.temporal_mask = true;
-    in.forecast_steps = F;
-    auto out = model->forward(in);
-    std::map<int64_t, torch::Tensor> pred;
-    const auto cur_logits = out.layer_logits.back()[0].index_select(0, current_rows);
-    const auto cur_points = out.layer_points.back()[0].index_select(0, current_rows);
-    pred[0] = voxelize_occupancy(cur_logits, cur_points, vox).cpu();
-    if (score_diag.count(0)) score_diag.at(0).add(cur_logits, cur_points, s.occ[0]);
-    {
-      const OccPoints gt0 = occ_points(s.occ[0]);
-      if (gt0.points.size(0) > 0) {
-        // on the model's device (the CUDA grid search there), two 17-bin histograms come back
-        const auto pm = denormalise_points(cur_points.reshape({-1, 3}).to(torch::kFloat), cfg.model.pc_range);
-        const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.to(pm.device()).contiguous());
-        const auto target = gt0.labels.to(pm.device()).index_select(0, nn.index);
-        const auto hit = cur_logits.reshape({-1, cur_logits.size(-1)}).argmax(1).eq(target);
-        const auto t = torch::bincount(target, {}, occ::kNumLabels - 1).cpu();
-        const auto h = torch::bincount(target.masked_select(hit), {}, occ::kNumLabels - 1).cpu();
-        for (int64_t c = 0; c < occ::kNumLabels - 1; ++c) {
-          point_targets[c] += t[c].item<int64_t>();
-          point_hits[c] += h[c].item<int64_t>();
-        }
-      }
-    }
-    if (i == 0) {
-      // Does the model look at its cameras? The same sample with blank cameras (every normalised pixel 0, i.e. the
-      // mean colour): how much the current frame's class scores move, and which share of the occupied voxels
-      // changes label. Near 0 means the model predicts a prior that ignores the images.
-      SparseWorldInputs blank = in;
-      blank.images = torch::zeros_like(in.images);
-      blank.forecast_steps = 0;
-      auto ob = model->forward(blank);
-      const auto blank_logits = ob.layer_logits.back()[0].index_select(0, current_rows);
-      image_score_change = (blank_logits.sigmoid() - cur_logits.sigmoid()).abs().mean().item<double>();
-      const auto vb = voxelize_occupancy(blank_logits, ob.layer_points.back()[0].index_select(0, current_rows), vox).cpu();
-      const auto occupied = (pred[0] != occ::kNumLabels - 1) | (vb != occ::kNumLabels - 1);
-      const int64_t n_occ = occupied.sum().item<int64_t>();
-      image_voxel_change =
-          n_occ > 0 ? static_cast<double>(((vb != pred[0]) & occupied).sum().item<int64_t>()) / static_cast<double>(n_occ) : 0.0;
-    }
-    for (int64_t k = 1; k <= F; ++k) {
-      if (std::find(cfg.eval.horizons.begin(), cfg.eval.horizons.end(), k) == cfg.eval.horizons.end() && !opts.save_predictions)
-        continue;
-      const auto& f = out.forecasts[k - 1];
-      pred[k] = voxelize_occupancy(f.logits[0], f.points[0], vox).cpu();
-      if (score_diag.count(k)) score_diag.at(k).add(f.logits[0], f.points[0], s.occ[k]);
-    }
-    for (auto h : cfg.eval.horizons) {
-      auto gt = s.occ[h];
-      ev.add(h, gt, pred[h], {}, s.token);
-      copy_baseline.add(h, gt, pred[0], {}, s.token);
-      pred_occupied[h] += (pred[h] != occ::kNumLabels - 1).sum().item<int64_t>();
-    }
-    if (opts.save_predictions && !opts.out_dir.empty()) {
-      for (auto& [k, grid] : pred) {
-        const std::string dir = (fs::path(opts.out_dir) / "predictions" / std::to_string(k)).string();
-        fs::create_directories(dir);
-        auto g = grid.to(torch::kUInt8).contiguous();
-        NpyArray a;
-        a.descr = "|u1";
-        a.shape = {g.size(0), g.size(1), g.size(2)};
-        a.data.assign(g.data_ptr<uint8_t>(), g.data_ptr<uint8_t>() + g.numel());
-        write_npz(dir + "/" + s.token + ".npz", {{"semantics", a}});
-      }
-    }
-    plan_preds[s.token] = torch::cumsum(out.traj[0].cpu(), 0);
-    if (opts.save_predictions) plan_ego[s.token] = plan_lidar_to_ego(plan_preds[s.token], lidar2ego_of(s.ego2lidar));
-    progress.update(i + 1, {});
+void EvalRun::add_sample(int64_t i) {
+  const int64_t size = static_cast<int64_t>(dataset_->size());
+  const int64_t idx = n_ == size ? i : i * size / n_;
+  LoadedSample s = dataset_->get(static_cast<size_t>(idx), 0);
+  SW_CHECK(s.occ.defined(), "sample ", s.token, " has no Occ3D GT (data.occ_root)");
+  SparseWorldInputs in;
+  in.images = s.images.unsqueeze(0).to(device_);
+  in.ego2img = s.ego2img.unsqueeze(0).to(device_);
+  in.ego_state = s.ego_state.unsqueeze(0).to(device_);
+  in.stamps = stamps_;
+  in.temporal_mask = true;
+  in.forecast_steps = F_;
+  auto out = model_->forward(in);
+  std::map<int64_t, torch::Tensor> pred;
+  const auto cur_logits = out.layer_logits.back()[0].index_select(0, current_rows_);
+  const auto cur_points = out.layer_points.back()[0].index_select(0, current_rows_);
+  pred[0] = voxelize_occupancy(cur_logits, cur_points, vox_).cpu();
+  if (score_diag_.count(0)) score_diag_.at(0).add(cur_logits, cur_points, s.occ[0]);
+  add_point_classes(cur_logits, cur_points, s.occ[0]);
+  if (i == 0) blank_camera_check(in, cur_logits, pred[0]);
+  const auto& horizons = cfg_.eval.horizons;
+  for (int64_t k = 1; k <= F_; ++k) {
+    if (std::find(horizons.begin(), horizons.end(), k) == horizons.end() && !opts_.save_predictions) continue;
+    const auto& f = out.forecasts[k - 1];
+    pred[k] = voxelize_occupancy(f.logits[0], f.points[0], vox_).cpu();
+    if (score_diag_.count(k)) score_diag_.at(k).add(f.logits[0], f.points[0], s.occ[k]);
   }
-  progress.finish();
-  if (opts.save_predictions && !opts.out_dir.empty()) {
-    fs::create_directories(opts.out_dir);
-    write_plan_file((fs::path(opts.out_dir) / "trajectories.json").string(), plan_ego, PlanFrame::kEgo);
+  for (auto h : horizons) {
+    auto gt = s.occ[h];
+    ev_.add(h, gt, pred[h], {}, s.token);
+    copy_baseline_.add(h, gt, pred[0], {}, s.token);
+    pred_occupied_[h] += (pred[h] != occ::kNumLabels - 1).sum().item<int64_t>();
   }
+  if (opts_.save_predictions && !opts_.out_dir.empty()) save_grids(pred, s.token);
+  plan_preds_[s.token] = torch::cumsum(out.traj[0].cpu(), 0);
+  if (opts_.save_predictions) plan_ego_[s.token] = plan_lidar_to_ego(plan_preds_[s.token], lidar2ego_of(s.ego2lidar));
+}
 
+void EvalRun::add_point_classes(const torch::Tensor& logits, const torch::Tensor& points, const torch::Tensor& occ0) {
+  const OccPoints gt0 = occ_points(occ0);
+  if (gt0.points.size(0) == 0) return;
+  // on the model's device (the CUDA grid search there), two 17-bin histograms come back
+  const auto pm = denormalise_points(points.reshape({-1, 3}).to(torch::kFloat), cfg_.model.pc_range);
+  const auto nn = nearest_neighbor(pm.contiguous(), gt0.points.to(pm.device()).contiguous());
+  const auto target = gt0.labels.to(pm.device()).index_select(0, nn.index);
+  const auto hit = logits.reshape({-1, logits.size(-1)}).argmax(1).eq(target);
+  const auto t = torch::bincount(target, {}, occ::kNumLabels - 1).cpu();
+  const auto h = torch::bincount(target.masked_select(hit), {}, occ::kNumLabels - 1).cpu();
+  for (int64_t c = 0; c < occ::kNumLabels - 1; ++c) {
+    point_targets_[c] += t[c].item<int64_t>();
+    point_hits_[c] += h[c].item<int64_t>();
+  }
+}
+
+void EvalRun::blank_camera_check(const SparseWorldInputs& in, const torch::Tensor& cur_logits,
+                                 const torch::Tensor& pred0) {
+  // Does the model look at its cameras? The same sample with blank cameras (every normalised pixel 0, i.e. the
+  // mean colour): how much the current frame's class scores move, and which share of the occupied voxels
+  // changes label. Near 0 means the model predicts a prior that ignores the images.
+  SparseWorldInputs blank = in;
+  blank.images = torch::zeros_like(in.images);
+  blank.forecast_steps = 0;
+  auto ob = model_->forward(blank);
+  const auto blank_logits = ob.layer_logits.back()[0].index_select(0, current_rows_);
+  image_score_change_ = (blank_logits.sigmoid() - cur_logits.sigmoid()).abs().mean().item<double>();
+  const auto vb = voxelize_occupancy(blank_logits, ob.layer_points.back()[0].index_select(0, current_rows_), vox_).cpu();
+  const auto occupied = (pred0 != occ::kNumLabels - 1) | (vb != occ::kNumLabels - 1);
+  const int64_t n_occ = occupied.sum().item<int64_t>();
+  image_voxel_change_ =
+      n_occ > 0 ? static_cast<double>(((vb != pred0) & occupied).sum().item<int64_t>()) / static_cast<double>(n_occ) : 0.0;
+}
+
+void EvalRun::save_grids(const std::map<int64_t, torch::Tensor>& pred, const std::string& token) const {
+  for (auto& [k, grid] : pred) {
+    const std::string dir = (fs::path(opts_.out_dir) / "predictions" / std::to_string(k)).string();
+    fs::create_directories(dir);
+    auto g = grid.to(torch::kUInt8).contiguous();
+    NpyArray a;
+    a.descr = "|u1";
+    a.shape = {g.size(0), g.size(1), g.size(2)};
+    a.data.assign(g.data_ptr<uint8_t>(), g.data_ptr<uint8_t>() + g.numel());
+    write_npz(dir + "/" + token + ".npz", {{"semantics", a}});
+  }
+}
+
+void EvalRun::finish_predictions() const {
+  if (!opts_.save_predictions || opts_.out_dir.empty()) return;
+  fs::create_directories(opts_.out_dir);
+  write_plan_file((fs::path(opts_.out_dir) / "trajectories.json").string(), plan_ego_, PlanFrame::kEgo);
+}
+
+EvalSummary EvalRun::summary() const {
   EvalSummary sum;
-  sum.num_samples = n;
-  for (auto h : cfg.eval.horizons) {
+  sum.num_samples = n_;
+  const double n = static_cast<double>(n_);
+  for (auto h : cfg_.eval.horizons) {
     const std::string key = horizon_key(h);
-    sum.scalars["miou/" + key] = ev.at(h).miou();
-    sum.scalars["iou/" + key] = ev.at(h).geometric_iou();
-    sum.scalars["baseline_copy/miou/" + key] = copy_baseline.at(h).miou();
-    sum.scalars["baseline_copy/iou/" + key] = copy_baseline.at(h).geometric_iou();
-    const OccConfusion all_free = ev.at(h).constant_prediction(occ::kFree);
-    const OccConfusion most_frequent = ev.at(h).constant_prediction(ev.at(h).most_frequent_gt_class());
+    sum.scalars["miou/" + key] = ev_.at(h).miou();
+    sum.scalars["iou/" + key] = ev_.at(h).geometric_iou();
+    sum.scalars["baseline_copy/miou/" + key] = copy_baseline_.at(h).miou();
+    sum.scalars["baseline_copy/iou/" + key] = copy_baseline_.at(h).geometric_iou();
+    const OccConfusion all_free = ev_.at(h).constant_prediction(occ::kFree);
+    const OccConfusion most_frequent = ev_.at(h).constant_prediction(ev_.at(h).most_frequent_gt_class());
     sum.scalars["baseline_all_free/miou/" + key] = all_free.miou();
     sum.scalars["baseline_all_free/iou/" + key] = all_free.geometric_iou();
     sum.scalars["baseline_most_frequent/miou/" + key] = most_frequent.miou();
     sum.scalars["baseline_most_frequent/iou/" + key] = most_frequent.geometric_iou();
     // mean occupied voxels per sample, predicted and GT
-    sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_occupied[h]) / static_cast<double>(n);
-    const auto gt_counts = ev.at(h).gt_counts();
+    sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_occupied_.at(h)) / n;
+    const auto gt_counts = ev_.at(h).gt_counts();
     sum.scalars["occupied_voxels/gt/" + key] =
-        static_cast<double>(std::accumulate(gt_counts.begin(), gt_counts.end() - 1, int64_t(0))) / static_cast<double>(n);
+        static_cast<double>(std::accumulate(gt_counts.begin(), gt_counts.end() - 1, int64_t(0))) / n;
   }
-  {
-    const int64_t total = std::accumulate(point_targets.begin(), point_targets.end(), int64_t(0));
-    const int64_t hits = std::accumulate(point_hits.begin(), point_hits.end(), int64_t(0));
-    double recall_sum = 0;
-    int64_t present = 0;
-    for (size_t c = 0; c < point_targets.size(); ++c)
-      if (point_targets[c] > 0) {
-        recall_sum += static_cast<double>(point_hits[c]) / static_cast<double>(point_targets[c]);
-        ++present;
-      }
-    const double t = static_cast<double>(std::max<int64_t>(total, 1));
-    sum.scalars["diagnostics/point_class/accuracy"] = static_cast<double>(hits) / t;
-    sum.scalars["diagnostics/point_class/majority_share"] =
-        static_cast<double>(*std::max_element(point_targets.begin(), point_targets.end())) / t;
-    sum.scalars["diagnostics/point_class/balanced_accuracy"] = present > 0 ? recall_sum / static_cast<double>(present) : 0.0;
-    sum.scalars["diagnostics/point_class/classes_present"] = static_cast<double>(present);
-  }
-  for (const auto& [h, d] : score_diag)
+  add_point_class_scalars(sum);
+  for (const auto& [h, d] : score_diag_)
     for (const auto& [k, v] : d.scalars("diagnostics/scores/" + horizon_key(h) + "/")) sum.scalars[k] = v;
-  sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change;
-  sum.scalars["diagnostics/blank_cameras/voxel_change"] = image_voxel_change;
-  sum.scalars["miou/avg"] = ev.average_miou();
-  sum.scalars["iou/avg"] = ev.average_iou();
+  sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change_;
+  sum.scalars["diagnostics/blank_cameras/voxel_change"] = image_voxel_change_;
+  sum.scalars["miou/avg"] = ev_.average_miou();
+  sum.scalars["iou/avg"] = ev_.average_iou();
+  return sum;
+}
 
+void EvalRun::add_point_class_scalars(EvalSummary& sum) const {
+  const int64_t total = std::accumulate(point_targets_.begin(), point_targets_.end(), int64_t(0));
+  const int64_t hits = std::accumulate(point_hits_.begin(), point_hits_.end(), int64_t(0));
+  double recall_sum = 0;
+  int64_t present = 0;
+  for (size_t c = 0; c < point_targets_.size(); ++c)
+    if (point_targets_[c] > 0) {
+      recall_sum += static_cast<double>(point_hits_[c]) / static_cast<double>(point_targets_[c]);
+      ++present;
+    }
+  const double t = static_cast<double>(std::max<int64_t>(total, 1));
+  sum.scalars["diagnostics/point_class/accuracy"] = static_cast<double>(hits) / t;
+  sum.scalars["diagnostics/point_class/majority_share"] =
+      static_cast<double>(*std::max_element(point_targets_.begin(), point_targets_.end())) / t;
+  sum.scalars["diagnostics/point_class/balanced_accuracy"] = present > 0 ? recall_sum / static_cast<double>(present) : 0.0;
+  sum.scalars["diagnostics/point_class/classes_present"] = static_cast<double>(present);
+}
+
+void EvalRun::add_planning(EvalSummary& sum) {
   PlanningOptions popt;
   std::vector<std::string> filter;
-  if (!cfg.eval.plan_filter_tokens.empty()) filter = read_token_list(cfg.eval.plan_filter_tokens);
-  PlanEvalReport plan = evaluate_planning(*tables, plan_preds, filter, popt);
-  for (const auto& h : plan.result.horizons) {
+  if (!cfg_.eval.plan_filter_tokens.empty()) filter = read_token_list(cfg_.eval.plan_filter_tokens);
+  plan_ = evaluate_planning(*tables_, plan_preds_, filter, popt);
+  for (const auto& h : plan_->result.horizons) {
     const std::string t = std::to_string(h.seconds) + "s";
     sum.scalars["plan/l2_stp3/" + t] = h.l2_stp3;
     sum.scalars["plan/l2_uniad/" + t] = h.l2_uniad;
     sum.scalars["plan/col_stp3/" + t] = h.col_stp3;
     sum.scalars["plan/col_uniad/" + t] = h.col_uniad;
   }
+}
 
-  if (!opts.out_dir.empty()) {
-    fs::create_directories(opts.out_dir);
-    ReportInfo info{occ_protocol("none"), split + " (" + std::to_string(n) + " samples)", config_hash(cfg),
-                    opts.checkpoint_name};
-    const auto baselines = occ_standard_baselines(ev, copy_baseline);
-    std::ofstream(fs::path(opts.out_dir) / "forecast_table.md") << occ_table_markdown(ev, info, baselines);
-    std::ofstream(fs::path(opts.out_dir) / "forecast_table.csv") << occ_table_csv(ev, info, baselines);
-    ReportInfo pinfo = info;
-    pinfo.protocol = "planning: ST-P3 (average up to T) and UniAD (value at T); obstacles from nuScenes boxes";
-    std::ofstream(fs::path(opts.out_dir) / "planning_table.md") << plan_table_markdown(plan.result, pinfo);
-    std::ofstream(fs::path(opts.out_dir) / "planning_table.csv") << plan_table_csv(plan.result, pinfo);
-    sum.metrics_json_path = (fs::path(opts.out_dir) / "metrics.json").string();
-    std::ofstream js(sum.metrics_json_path);
-    js << "{\n  \"protocol\": \"" << info.protocol << "\",\n  \"split\": \"" << split << "\",\n  \"num_samples\": " << n
-       << ",\n  \"config_hash\": \"" << info.config_hash << "\",\n  \"checkpoint\": \"" << opts.checkpoint_name
-       << "\",\n  \"units\": {";
-    // every value in the unit named for its key (scores and shares in percent, as the tables print them)
-    bool first = true;
-    for (const auto& [k, v] : sum.scalars) {
-      js << (first ? "\n" : ",\n") << "    \"" << k << "\": \"" << eval_metric_unit(k) << "\"";
-      first = false;
-    }
-    js << "\n  },\n  \"metrics\": {";
-    first = true;
-    for (const auto& [k, v] : sum.scalars) {
-      js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(eval_metric_in_report_units(k, v));
-      first = false;
-    }
-    js << "\n  },\n  \"planning\": " << plan_result_json(plan) << "\n}\n";
+void EvalRun::write_reports(EvalSummary& sum) const {
+  if (opts_.out_dir.empty()) return;
+  const fs::path out(opts_.out_dir);
+  fs::create_directories(out);
+  ReportInfo info{occ_protocol("none"), split_ + " (" + std::to_string(n_) + " samples)", config_hash(cfg_),
+                  opts_.checkpoint_name};
+  const auto baselines = occ_standard_baselines(ev_, copy_baseline_);
+  std::ofstream(out / "forecast_table.md") << occ_table_markdown(ev_, info, baselines);
+  std::ofstream(out / "forecast_table.csv") << occ_table_csv(ev_, info, baselines);
+  ReportInfo pinfo = info;
+  pinfo.protocol = "planning: ST-P3 (average up to T) and UniAD (value at T); obstacles from nuScenes boxes";
+  std::ofstream(out / "planning_table.md") << plan_table_markdown(plan_->result, pinfo);
+  std::ofstream(out / "planning_table.csv") << plan_table_csv(plan_->result, pinfo);
+  sum.metrics_json_path = (out / "metrics.json").string();
+  std::ofstream js(sum.metrics_json_path);
+  js << "{\n  \"protocol\": \"" << info.protocol << "\",\n  \"split\": \"" << split_ << "\",\n  \"num_samples\": " << n_
+     << ",\n  \"config_hash\": \"" << info.config_hash << "\",\n  \"checkpoint\": \"" << opts_.checkpoint_name
+     << "\",\n  \"units\": {";
+  // every value in the unit named for its key (scores and shares in percent, as the tables print them)
+  bool first = true;
+  for (const auto& [k, v] : sum.scalars) {
+    js << (first ? "\n" : ",\n") << "    \"" << k << "\": \"" << eval_metric_unit(k) << "\"";
+    first = false;
   }
-  spdlog::info("eval: {} samples of '{}': mIoU 0s {:.2f}, IoU 0s {:.2f}, mIoU avg {:.2f}", n, split,
-               100 * sum.scalars["miou/0s"], 100 * sum.scalars["iou/0s"], 100 * sum.scalars["miou/avg"]);
-  std::string occ_line;
-  for (auto h : cfg.eval.horizons) {
+  js << "\n  },\n  \"metrics\": {";
+  first = true;
+  for (const auto& [k, v] : sum.scalars) {
+    js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(eval_metric_in_report_units(k, v));
+    first = false;
+  }
+  js << "\n  },\n  \"planning\": " << plan_result_json(*plan_) << "\n}\n";
+}
+
+void EvalRun::log_summary(const EvalSummary& summary) const {
+  // a score the horizons do not have reads 0
+  auto sc = [&](const std::string& k) {
+    const auto it = summary.scalars.find(k);
+    return it == summary.scalars.end() ? 0.0 : it->second;
+  };
+  spdlog::info("eval: {} samples of '{}': mIoU 0s {:.2f}, IoU 0s {:.2f}, mIoU avg {:.2f}", n_, split_, 100 * sc("miou/0s"),
+               100 * sc("iou/0s"), 100 * sc("miou/avg"));
+  std::string occ_line, vs_line;
+  for (auto h : cfg_.eval.horizons) {
     const std::string key = horizon_key(h);
-    occ_line += fmt::format("{}{} {:.0f}/{:.0f}", occ_line.empty() ? "" : ", ", key,
-                            sum.scalars["occupied_voxels/pred/" + key], sum.scalars["occupied_voxels/gt/" + key]);
+    occ_line += fmt::format("{}{} {:.0f}/{:.0f}", occ_line.empty() ? "" : ", ", key, sc("occupied_voxels/pred/" + key),
+                            sc("occupied_voxels/gt/" + key));
+    if (h == 0) continue;
+    vs_line += fmt::format("{}{} {:.2f} / {:.2f} / {:.2f}", vs_line.empty() ? "" : ", ", key, 100 * sc("miou/" + key),
+                           100 * sc("baseline_copy/miou/" + key), 100 * sc("baseline_most_frequent/miou/" + key));
   }
   spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
-  std::string vs_line;
-  for (auto h : cfg.eval.horizons) {
-    if (h == 0) continue;
-    const std::string key = horizon_key(h);
-    vs_line += fmt::format("{}{} {:.2f} / {:.2f} / {:.2f}", vs_line.empty() ? "" : ", ", key,
-                           100 * sum.scalars["miou/" + key], 100 * sum.scalars["baseline_copy/miou/" + key],
-                           100 * sum.scalars["baseline_most_frequent/miou/" + key]);
-  }
   if (!vs_line.empty())
     spdlog::info("eval: forecast mIoU (%), model / copy current frame / most frequent class: {}", vs_line);
   const auto blank_msg = fmt::format(
       "eval: blank cameras (first sample) change the current-frame class scores by {:.2g} on average and the labels of "
-      "{:.2f} % of its occupied voxels", image_score_change, 100 * image_voxel_change);
-  if (image_voxel_change < 0.01)
+      "{:.2f} % of its occupied voxels", image_score_change_, 100 * image_voxel_change_);
+  if (image_voxel_change_ < 0.01)
     spdlog::warn("{}: the predictions barely depend on the images (a prior; docs/training.md, \"The backbone from scratch\")",
                  blank_msg);
   else
     spdlog::info("{}", blank_msg);
+  const double present = sc("diagnostics/point_class/classes_present");
   spdlog::info("eval: current-frame points whose arg-max class is their nearest GT voxel's label: {:.1f} % (the majority "
                "label alone: {:.1f} %), mean recall over the {:.0f} target classes {:.1f} % (a constant classifier: {:.1f} %)",
-               100 * sum.scalars["diagnostics/point_class/accuracy"], 100 * sum.scalars["diagnostics/point_class/majority_share"],
-               sum.scalars["diagnostics/point_class/classes_present"],
-               100 * sum.scalars["diagnostics/point_class/balanced_accuracy"],
-               sum.scalars["diagnostics/point_class/classes_present"] > 0
-                   ? 100.0 / sum.scalars["diagnostics/point_class/classes_present"] : 0.0);
-  log_score_diagnostics(score_diag);
+               100 * sc("diagnostics/point_class/accuracy"), 100 * sc("diagnostics/point_class/majority_share"), present,
+               100 * sc("diagnostics/point_class/balanced_accuracy"), present > 0 ? 100.0 / present : 0.0);
+  log_score_diagnostics(score_diag_);
+}
+
+}  // namespace
+
+EvalSummary evaluate_model(SparseWorld& model, const Config& cfg, const EvalRunOptions& opts) {
+  check_model_eval_config(cfg);
+  EvalRun run(model, cfg, opts);
+  model->eval();
+  torch::NoGradGuard ng;
+  Progress progress("eval " + (opts.split.empty() ? cfg.data.val_split : opts.split), run.size(), 10, opts.progress);
+  for (int64_t i = 0; i < run.size(); ++i) {
+    run.add_sample(i);
+    progress.update(i + 1, {});
+  }
+  progress.finish();
+  run.finish_predictions();
+  EvalSummary sum = run.summary();
+  run.add_planning(sum);
+  run.write_reports(sum);
+  run.log_summary(sum);
   return sum;
 }
 

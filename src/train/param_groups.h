@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "train/mult_rules.h"
+#include "config/mult_rules.h"
 
 namespace sw {
 

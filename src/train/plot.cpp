@@ -9,7 +9,7 @@
 #include <regex>
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "train/evaluator.h"
 
 #ifdef SW_HAVE_OPENCV

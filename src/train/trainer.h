@@ -1,12 +1,18 @@
 // The training loop (docs/model.md §6-§8): phases and TASS per epoch, AdamW with warm-up + per-epoch cosine,
 // gradient accumulation and clipping, optional bf16 autocast on CUDA, data-parallel processes on c10d,
 // atomic checkpoints with exact resume, SIGINT/SIGTERM handling, progress display, TensorBoard + JSONL logs.
+// train() is a short loop over parts: the set-up and the step (train/train_session.h) and the hooks between
+// steps (train/train_hooks.h).
 #pragma once
+#include <memory>
 #include <string>
+#include <vector>
 
-#include "core/config.h"
+#include "config/config.h"
 
 namespace sw {
+
+class TrainHook;
 
 struct TrainOptions {
   std::string resume;              ///< "" (fresh), "auto" (newest in <work_dir>/checkpoints) or a path
@@ -14,6 +20,8 @@ struct TrainOptions {
   std::string device = "auto";     ///< cpu, cuda, auto
   int64_t max_steps = 0;           ///< stop after this many optimiser steps in this invocation (0 = no cap)
   bool progress = true;
+  /// Called after the built-in hooks at every point of the loop (train/train_hooks.h); e.g. a test's recorder.
+  std::vector<std::shared_ptr<TrainHook>> hooks;
 };
 
 struct TrainResult {

@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "data/image.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/nuscenes_tables.h"
 #include "data/temporal.h"
 #include "eval/occ_dir_eval.h"
@@ -105,15 +105,14 @@ std::string resolve_version(const std::string& dataroot, const std::string& vers
   return found[0];
 }
 
-VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
-  SW_CHECK(opt.scale >= 1 && opt.scale <= 8, "visualize: scale must be in 1..8, got ", opt.scale);
-  SW_CHECK(opt.gif_scale >= 1 && opt.gif_scale <= 8, "visualize: gif scale must be in 1..8, got ", opt.gif_scale);
-  SW_CHECK(opt.camera_width >= 16, "visualize: camera width must be >= 16 px, got ", opt.camera_width);
-  const fs::path pred_root = fs::path(opt.pred_dir) / "predictions";
-  SW_CHECK_DATA(fs::is_directory(pred_root / "0"), "prediction folder '", opt.pred_dir,
+namespace {
+
+/// predictions/<k>/<token>.npz of a prediction folder: per horizon k (0 .. the largest k present), token -> file.
+std::vector<std::map<std::string, std::string>> index_predictions(const std::string& pred_dir) {
+  const fs::path pred_root = fs::path(pred_dir) / "predictions";
+  SW_CHECK_DATA(fs::is_directory(pred_root / "0"), "prediction folder '", pred_dir,
                 "' has no predictions/0/ (expected <pred>/predictions/<k>/<sample_token>.npz, k = 0 current, "
                 "1..6 forecast horizons)");
-  // horizons: the k folders present, columns 0..max k
   int max_k = 0;
   for (int k = 1; k <= kMaxHorizon; ++k)
     if (fs::is_directory(pred_root / std::to_string(k))) max_k = k;
@@ -124,6 +123,69 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
         if (e.is_regular_file() && e.path().extension() == ".npz")
           pred_index[k][e.path().stem().string()] = e.path().string();
   SW_CHECK_DATA(!pred_index[0].empty(), "no <token>.npz in '", (pred_root / "0").string(), "'");
+  return pred_index;
+}
+
+/// The BEV figure's input of one sample: predicted and GT grids per horizon, the GT and planned trajectories.
+/// `pred_now` receives the current-frame prediction (empty when absent).
+BevFigureInput bev_input(const TemporalSample& ts, const std::vector<std::map<std::string, std::string>>& pred_index,
+                         const std::map<std::string, std::string>& gt_index, const PlanFile& plans,
+                         std::vector<uint8_t>& pred_now) {
+  const int max_k = int(pred_index.size()) - 1;
+  BevFigureInput in;
+  in.title = ts.scene + "  frame " + std::to_string(ts.frame_idx) + "  sample " + ts.token +
+             "   top: prediction, bottom: Occ3D GT";
+  for (int k = 0; k <= max_k; ++k) in.horizon_labels.push_back(horizon_title(k));
+  in.lidar_x = ts.lidar2ego(0, 3);
+  for (int k = 0; k <= max_k; ++k) {
+    auto it = pred_index[k].find(ts.token);
+    std::vector<uint8_t> grid = it == pred_index[k].end() ? std::vector<uint8_t>{} : read_grid(it->second);
+    if (k == 0) pred_now = grid;
+    in.pred_bev.push_back(grid.empty() ? grid : bev_labels(grid));
+    const bool real = k == 0 || ts.traj_mask[k - 1] > 0;
+    const std::string tok = k == 0 ? ts.token : ts.future_tokens[k - 1];
+    auto gt = real ? gt_index.find(tok) : gt_index.end();
+    in.gt_bev.push_back(gt == gt_index.end() ? std::vector<uint8_t>{}
+                                             : bev_labels(read_occ3d_labels(gt->second, false).semantics));
+    in.cur2frame.push_back(k == 0 ? Eigen::Matrix4d::Identity() : Eigen::Matrix4d(ts.fut2cur[k - 1].inverse()));
+  }
+  std::vector<Eigen::Vector2d> gt_wp;
+  for (size_t k = 0; k < ts.waypoints.size() && ts.traj_mask[k] > 0; ++k) gt_wp.push_back(ts.waypoints[k]);
+  if (!gt_wp.empty()) in.gt_traj = ego_path(gt_wp, ts.lidar2ego, /*lidar=*/true);
+  if (auto it = plans.waypoints.find(ts.token); it != plans.waypoints.end())
+    in.pred_traj = ego_path(planned_waypoints_ego(it->second, plans.frame, ts.lidar2ego), ts.lidar2ego, /*lidar=*/false);
+  return in;
+}
+
+/// The six cameras of one sample with the current-frame prediction projected onto them, as one PNG.
+std::string write_camera_grid(const VisualizeOptions& opt, const TemporalSample& ts, const std::vector<uint8_t>& pred_now,
+                              const fs::path& dir) {
+  std::vector<Canvas> imgs;
+  std::vector<std::string> names;
+  for (int c = 0; c < kNumCameras; ++c) {
+    const CameraFrame& cf = ts.cameras[size_t(c)];
+    const ImageU8 src = read_jpeg((fs::path(opt.dataroot) / cf.filename).string());
+    const int w = std::min(opt.camera_width, src.width);
+    const int h = std::max(1, int(std::lround(double(src.height) * w / src.width)));
+    Canvas im = image_to_canvas(w == src.width && h == src.height ? src : resize_bicubic_pillow(src, w, h));
+    if (!pred_now.empty())
+      overlay_occupancy(im, scale_projection(cf.ego2img, double(w) / src.width, double(h) / src.height), pred_now);
+    imgs.push_back(std::move(im));
+    names.push_back(cf.channel);
+  }
+  const std::string cam_path = (dir / (ts.token + "_cameras.png")).string();
+  write_png(cam_path, render_camera_grid(imgs, names,
+                                         ts.scene + "  sample " + ts.token + "   predicted occupancy (now) projected, alpha 0.5"));
+  return cam_path;
+}
+
+}  // namespace
+
+VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
+  SW_CHECK(opt.scale >= 1 && opt.scale <= 8, "visualize: scale must be in 1..8, got ", opt.scale);
+  SW_CHECK(opt.gif_scale >= 1 && opt.gif_scale <= 8, "visualize: gif scale must be in 1..8, got ", opt.gif_scale);
+  SW_CHECK(opt.camera_width >= 16, "visualize: camera width must be >= 16 px, got ", opt.camera_width);
+  const auto pred_index = index_predictions(opt.pred_dir);
 
   PlanFile plans;  // drawn in each sample's ego frame, whatever frame the file names
   const fs::path traj_path = fs::path(opt.pred_dir) / "trajectories.json";
@@ -153,8 +215,6 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
   if (opt.max_samples > 0 && int64_t(samples.size()) > opt.max_samples) samples.resize(size_t(opt.max_samples));
 
   VisualizeResult res;
-  std::vector<std::string> labels;
-  for (int k = 0; k <= max_k; ++k) labels.push_back(horizon_title(k));
   std::map<std::string, std::unique_ptr<GifWriter>> gifs;
   std::vector<std::string> gif_order;
   const auto t0 = std::chrono::steady_clock::now();
@@ -163,30 +223,8 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
   for (int32_t si : samples) {
     const TemporalSample ts = build_temporal_sample(tables, si, to);
     const fs::path dir = fs::path(opt.out_dir) / ts.scene;
-    BevFigureInput in;
-    in.title = ts.scene + "  frame " + std::to_string(ts.frame_idx) + "  sample " + ts.token +
-               "   top: prediction, bottom: Occ3D GT";
-    in.horizon_labels = labels;
-    in.lidar_x = ts.lidar2ego(0, 3);
     std::vector<uint8_t> pred_now;
-    for (int k = 0; k <= max_k; ++k) {
-      auto it = pred_index[k].find(ts.token);
-      std::vector<uint8_t> grid = it == pred_index[k].end() ? std::vector<uint8_t>{} : read_grid(it->second);
-      if (k == 0) pred_now = grid;
-      in.pred_bev.push_back(grid.empty() ? grid : bev_labels(grid));
-      const bool real = k == 0 || ts.traj_mask[k - 1] > 0;
-      const std::string tok = k == 0 ? ts.token : ts.future_tokens[k - 1];
-      auto gt = real ? gt_index.find(tok) : gt_index.end();
-      in.gt_bev.push_back(gt == gt_index.end() ? std::vector<uint8_t>{}
-                                               : bev_labels(read_occ3d_labels(gt->second, false).semantics));
-      in.cur2frame.push_back(k == 0 ? Eigen::Matrix4d::Identity() : Eigen::Matrix4d(ts.fut2cur[k - 1].inverse()));
-    }
-    std::vector<Eigen::Vector2d> gt_wp;
-    for (size_t k = 0; k < ts.waypoints.size() && ts.traj_mask[k] > 0; ++k) gt_wp.push_back(ts.waypoints[k]);
-    if (!gt_wp.empty()) in.gt_traj = ego_path(gt_wp, ts.lidar2ego, /*lidar=*/true);
-    if (auto it = plans.waypoints.find(ts.token); it != plans.waypoints.end())
-      in.pred_traj =
-          ego_path(planned_waypoints_ego(it->second, plans.frame, ts.lidar2ego), ts.lidar2ego, /*lidar=*/false);
+    const BevFigureInput in = bev_input(ts, pred_index, gt_index, plans, pred_now);
     const std::string bev_path = (dir / (ts.token + "_bev.png")).string();
     write_png(bev_path, render_bev_figure(in, opt.scale));
     res.bev_pngs.push_back(bev_path);
@@ -199,26 +237,7 @@ VisualizeResult visualize_predictions(const VisualizeOptions& opt) {
       }
       g->add_frame(frame);
     }
-    if (opt.cameras) {
-      std::vector<Canvas> imgs;
-      std::vector<std::string> names;
-      for (int c = 0; c < kNumCameras; ++c) {
-        const CameraFrame& cf = ts.cameras[size_t(c)];
-        const ImageU8 src = read_jpeg((fs::path(opt.dataroot) / cf.filename).string());
-        const int w = std::min(opt.camera_width, src.width);
-        const int h = std::max(1, int(std::lround(double(src.height) * w / src.width)));
-        Canvas im = image_to_canvas(w == src.width && h == src.height ? src : resize_bicubic_pillow(src, w, h));
-        if (!pred_now.empty())
-          overlay_occupancy(im, scale_projection(cf.ego2img, double(w) / src.width, double(h) / src.height), pred_now);
-        imgs.push_back(std::move(im));
-        names.push_back(cf.channel);
-      }
-      const std::string cam_path = (dir / (ts.token + "_cameras.png")).string();
-      write_png(cam_path, render_camera_grid(
-                              imgs, names,
-                              ts.scene + "  sample " + ts.token + "   predicted occupancy (now) projected, alpha 0.5"));
-      res.camera_pngs.push_back(cam_path);
-    }
+    if (opt.cameras) res.camera_pngs.push_back(write_camera_grid(opt, ts, pred_now, dir));
     ++res.samples;
   }
   for (const auto& scene : gif_order) {

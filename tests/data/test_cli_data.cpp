@@ -4,8 +4,8 @@
 
 #include "core/error.h"
 #include "data/dataset.h"
-#include "data/json.h"
-#include "data/npz.h"
+#include "io/json.h"
+#include "io/npz.h"
 #include "data/nuscenes_tables.h"
 #include "data/table_version.h"
 #include "data_fixtures.h"

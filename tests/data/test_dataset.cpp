@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/official_splits.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data_fixtures.h"
 #include "test_util.h"
 

@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 #include "data/loader.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data_fixtures.h"
 #include "test_util.h"
 

@@ -16,7 +16,7 @@
 #include "data/dataset.h"
 #include "data/image.h"
 #include "data/loader.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data_fixtures.h"
 #include "test_util.h"
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "deploy/torchscript_export.h"
 #include "models/sparse_world.h"
 

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <random>
 
-#include "data/json.h"
-#include "data/npz.h"
+#include "io/json.h"
+#include "io/npz.h"
 #include "data/temporal.h"
 #include "deploy/inference_path.h"
 #include "deploy_test_util.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "data/json.h"
+#include "io/json.h"
 #include "test_util.h"
 
 namespace {

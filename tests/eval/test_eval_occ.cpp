@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 #include "data/data_fixtures.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "eval/occ_dir_eval.h"
 #include "test_util.h"
 

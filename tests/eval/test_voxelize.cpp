@@ -7,7 +7,6 @@
 #include "core/error.h"
 #include "eval/eval_config.h"
 #include "eval/voxelize.h"
-#include "models/model_config.h"
 #include "ops/cuda_ops.h"
 
 namespace {
@@ -20,10 +19,9 @@ torch::Tensor probs_to_logits(const torch::Tensor& p) { return torch::log(p / (1
 torch::Tensor scores_with(int64_t q, int64_t r, float base) { return torch::full({q, r, 17}, base); }
 
 TEST(Voxelize, OptionsFromConfigAndGridDims) {
-  sw::ModelConfig m;
   sw::EvalConfig e;
   e.ctr_dist_thr = 2.5;
-  auto o = VoxelizeOptions::from_config(m, e);
+  auto o = VoxelizeOptions::from_config({-40, -40, -1, 40, 40, 5.4}, 0.4, e);  // the default model.pc_range
   EXPECT_EQ(o.grid_dims(), (std::array<int64_t, 3>{200, 200, 16}));  // 80/0.4, 80/0.4, 6.4/0.4
   EXPECT_EQ(o.num_classes(), 17);
   EXPECT_DOUBLE_EQ(o.ctr_dist_thr, 2.5);

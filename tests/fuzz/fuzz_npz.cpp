@@ -1,4 +1,4 @@
-// libFuzzer target: the .npy parser and the ZIP/.npz reader (src/data/npz.cpp) on arbitrary bytes.
+// libFuzzer target: the .npy parser and the ZIP/.npz reader (src/io/npz.cpp) on arbitrary bytes.
 // Every input must either parse or throw sw::DataError; crashes, sanitizer reports, hangs and huge
 // allocations are findings. Build: cmake -DSW_FUZZ=ON with clang (docs/development.md, "Fuzzing").
 //
@@ -11,7 +11,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "data/npz.h"
+#include "io/npz.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-// libFuzzer target: the JSON reader (src/data/json.cpp) and the nuScenes table loader
+// libFuzzer target: the JSON reader (src/io/json.cpp) and the nuScenes table loader
 // (src/data/nuscenes_tables.cpp). Every input must load or throw sw::DataError; crashes, sanitizer reports and
 // hangs are findings. Build: cmake -DSW_FUZZ=ON with clang (docs/development.md, "Fuzzing").
 //
@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "data/nuscenes_tables.h"
 
 namespace {

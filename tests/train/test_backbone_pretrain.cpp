@@ -4,11 +4,11 @@
 
 #include <filesystem>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/image.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "synth/synth_generator.h"
 #include "synth/synth_io.h"
 #include "synth/synth_world.h"

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cstdlib>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "models/sparse_world.h"
 #include "test_util.h"
 #include "train/checkpoint.h"

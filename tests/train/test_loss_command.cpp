@@ -5,8 +5,8 @@
 
 #include <fstream>
 
-#include "core/config.h"
-#include "data/json.h"
+#include "config/config.h"
+#include "io/json.h"
 #include "models/sparse_world.h"
 #include "test_util.h"
 #include "train/checkpoint.h"

@@ -4,7 +4,7 @@
 
 #include <torch/torch.h>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "models/sparse_world.h"
 #include "synth_fixture.h"
 #include "test_util.h"

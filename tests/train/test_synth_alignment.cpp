@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "data/dataset.h"
 #include "data/image.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/occ_gt.h"
 #include "synth/synth_generator.h"
 #include "synth/synth_world.h"

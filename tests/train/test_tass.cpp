@@ -11,10 +11,10 @@
 #include "core/error.h"
 #include "losses/loss_options.h"
 #include "test_util.h"
-#include "core/config.h"
+#include "config/config.h"
 #include "train/checkpoint.h"
 #include "models/tass.h"
-#include "train/train_config.h"
+#include "config/train_config.h"
 
 namespace sw {
 namespace {

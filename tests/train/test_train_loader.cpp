@@ -4,7 +4,7 @@
 // can) with exactly the values the training thread would compute.
 #include <torch/torch.h>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "data/loader.h"
 #include "train/sparse_world_loss.h"
 #include "test_util.h"

@@ -3,21 +3,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 
 #include <spdlog/sinks/sink.h>
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "core/strings.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "synth_fixture.h"
 #include "train_fixtures.h"
 #include "test_util.h"
 #include "train/checkpoint.h"
 #include "train/evaluator.h"
 #include "train/plot.h"
+#include "train/train_hooks.h"
+#include "train/train_session.h"
 
 namespace sw {
 namespace {
@@ -112,6 +115,78 @@ TEST(Trainer, ResumeIsBitExact) {
   auto pa = final_params(ra.last_checkpoint, ca), pb = final_params(rb2.last_checkpoint, cb);
   ASSERT_EQ(pa.size(), pb.size());
   for (auto& [k, v] : pa) EXPECT_TRUE(torch::equal(v, pb.at(k))) << k << " differs after resume";
+}
+
+/// Records every call of the loop's hook points (train/train_hooks.h) with what the loop state says there.
+class RecordingHook : public TrainHook {
+ public:
+  std::vector<std::string> events;
+  std::vector<int64_t> steps;  // global_step after every step
+  bool stamps_set = true, checkpoint_before_user_hook = true;
+  void before_epoch(TrainSession&, LoopState& st) override {
+    events.push_back("epoch " + std::to_string(st.epoch) + (st.phase.pretrain ? " pretrain" : " finetune") + " x" +
+                     std::to_string(st.iters));
+  }
+  void before_step(TrainSession&, LoopState& st) override {
+    stamps_set = stamps_set && !st.stamps.empty();
+    events.push_back("step " + std::to_string(st.epoch) + "." + std::to_string(st.iter));
+  }
+  void after_step(TrainSession&, LoopState& st, const std::map<std::string, double>& terms) override {
+    steps.push_back(st.global_step);
+    if (!terms.count("total") || !std::isfinite(terms.at("total"))) events.push_back("no total");
+  }
+  void after_epoch(TrainSession& s, LoopState& st) override {
+    // the built-in checkpoint hook runs first: the epoch's file is there
+    checkpoint_before_user_hook = checkpoint_before_user_hook && test::fs::exists(s.ckpts.epoch_path(st.epoch + 1));
+    events.push_back("end " + std::to_string(st.epoch));
+  }
+  void on_stop(TrainSession&, LoopState& st) override {
+    events.push_back("stop " + std::to_string(st.epoch) + "." + std::to_string(st.iter) + " " +
+                     test::fs::path(st.result.last_checkpoint).filename().string());
+  }
+};
+
+TEST(Trainer, HooksSeeEveryPointOfTheLoopInOrder) {
+  test::TempDir d;
+  TrainOptions o;
+  o.progress = false;
+  o.device = "cpu";
+  auto rec = std::make_shared<RecordingHook>();
+  o.hooks.push_back(rec);
+  const TrainResult r = train(tiny_config(d / "run"), o);
+  ASSERT_EQ(r.global_step, 12);
+  std::vector<std::string> want;
+  for (int e = 0; e < 3; ++e) {
+    want.push_back("epoch " + std::to_string(e) + (e == 0 ? " pretrain" : " finetune") + " x4");
+    for (int i = 0; i < 4; ++i) want.push_back("step " + std::to_string(e) + "." + std::to_string(i));
+    want.push_back("end " + std::to_string(e));
+  }
+  EXPECT_EQ(rec->events, want);
+  std::vector<int64_t> want_steps(12);
+  std::iota(want_steps.begin(), want_steps.end(), 1);
+  EXPECT_EQ(rec->steps, want_steps);
+  EXPECT_TRUE(rec->stamps_set) << "the TASS hook assigns the stamps before the caller's before_step";
+  EXPECT_TRUE(rec->checkpoint_before_user_hook);
+
+  // stopped after 5 steps (epoch 1, iteration 0): on_stop after the checkpoint hook wrote the mid-epoch file;
+  // the resumed call starts with that epoch at iteration 1
+  test::TempDir d2;
+  auto rec2 = std::make_shared<RecordingHook>();
+  o.hooks = {rec2};
+  o.max_steps = 5;
+  train(tiny_config(d2 / "run"), o);
+  ASSERT_FALSE(rec2->events.empty());
+  EXPECT_EQ(rec2->events.back(), "stop 1.0 epoch_2.pt");
+  auto rec3 = std::make_shared<RecordingHook>();
+  o.hooks = {rec3};
+  o.max_steps = 0;
+  o.resume = "auto";
+  train(tiny_config(d2 / "run"), o);
+  ASSERT_GE(rec3->events.size(), 2u);
+  EXPECT_EQ(rec3->events[0], "epoch 1 finetune x4");
+  EXPECT_EQ(rec3->events[1], "step 1.1");
+  EXPECT_EQ(rec3->steps.front(), 6);
+  EXPECT_EQ(rec3->steps.back(), 12);
 }
 
 TEST(Trainer, RefusesChangedConfigOnResume) {

@@ -7,7 +7,7 @@
 #include <iomanip>
 
 #include "core/error.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "data/nuscenes_tables.h"
 #include "data/temporal.h"
 #include "test_util.h"

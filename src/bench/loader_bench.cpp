@@ -1,5 +1,5 @@
 // Input-pipeline throughput benchmark (see loader_bench.h).
-#include "data/loader_bench.h"
+#include "bench/loader_bench.h"
 
 #include <sys/resource.h>
 
@@ -18,7 +18,7 @@
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "data/image.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "data/loader.h"
 #include "data/photometric.h"
 

@@ -1,5 +1,5 @@
 // Streaming JSON reader (see json.h). Recursive descent over a memory buffer; numbers via std::from_chars.
-#include "data/json.h"
+#include "io/json.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "core/config_schema.h"
-#include "train/mult_rules.h"
+#include "config/mult_rules.h"
 
 namespace sw {
 

@@ -14,8 +14,8 @@
 #include "losses/nearest_neighbor.h"
 #include "models/sparse_world.h"
 #include "ops/cuda_ops.h"
-#include "train/bench_common.h"
-#include "train/model_bench.h"
+#include "bench/bench_common.h"
+#include "bench/model_bench.h"
 #include "train/multi_tensor_adamw.h"
 #include "train/param_groups.h"
 #include "train/sparse_world_loss.h"
@@ -115,7 +115,7 @@ std::vector<std::string> train_bench_variants(const std::string& device_type) {
 }
 
 ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) {
-  const torch::Device dev = resolve_device(o.device);
+  const torch::Device dev = parse_device(o.device);
   check_variant_names(o.variants, train_bench_variants(dev.is_cuda() ? "cuda" : "cpu"), dev, "train");
   if (o.phase != "pretrain" && o.phase != "finetune" && o.phase != "both")
     SW_THROW(ConfigError, "bench: --phase must be pretrain, finetune or both, got '", o.phase, "'");

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "config/config.h"
 
 namespace sw {
 
@@ -30,7 +30,7 @@ struct ModelBenchOptions {
   std::vector<std::string> variants;  ///< names to run (empty = all for the device)
   std::string phase = "both";   ///< train mode: pretrain, finetune or both
   /// When set: after timing, each variant runs profile_iters more iterations under LibTorch's profiler
-  /// (train/op_profile.h) and writes <dir>/<variant>.md (kernel and operator tables) and <dir>/<variant>.trace.json.
+  /// (bench/op_profile.h) and writes <dir>/<variant>.md (kernel and operator tables) and <dir>/<variant>.trace.json.
   std::string profile_dir;
   int64_t profile_iters = 3;
 };

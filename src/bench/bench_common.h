@@ -8,8 +8,9 @@
 #include <utility>
 #include <vector>
 
-#include "core/config.h"
-#include "train/model_bench.h"
+#include "bench/model_bench.h"
+#include "config/config.h"
+#include "core/device.h"
 
 namespace sw {
 namespace bench {
@@ -38,8 +39,6 @@ double percentile(std::vector<double> v, double q);
 /// {0, 0} on the CPU.
 std::pair<double, double> measure_card(const torch::Device& d);
 
-/// Resolves "cpu" | "cuda" | "auto"; throws ConfigError for other names or cuda without a device.
-torch::Device resolve_device(const std::string& name);
 
 /// Throws ConfigError naming the first of `requested` that is not in `known` ("bench: unknown <what> variant").
 void check_variant_names(const std::vector<std::string>& requested, const std::vector<std::string>& known,
@@ -73,7 +72,7 @@ void conv_weights_channels_last(torch::nn::Module& m);
 /// `warmup` untimed calls, then `steps` timed ones (ms each).
 std::vector<double> time_calls(const std::function<void()>& call, int64_t warmup, int64_t steps);
 
-/// With o.profile_dir set: profiles o.profile_iters calls of `step` (train/op_profile.h), writes
+/// With o.profile_dir set: profiles o.profile_iters calls of `step` (bench/op_profile.h), writes
 /// <dir>/<row name>.md and .trace.json (spaces and slashes in the name become '_') and fills
 /// r.profile_busy_ms / profile_wall_ms. Does nothing when profile_dir is empty.
 void profile_variant(const std::function<void()>& step, const ModelBenchOptions& o, const torch::Device& d,

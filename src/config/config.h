@@ -8,7 +8,7 @@
 #include "data/data_config.h"
 #include "eval/eval_config.h"
 #include "models/model_config.h"
-#include "train/train_config.h"
+#include "config/train_config.h"
 
 namespace sw {
 

@@ -3,7 +3,7 @@
 #include <array>
 
 #include "core/error.h"
-#include "data/npz.h"
+#include "io/npz.h"
 #include "test_util.h"
 
 using namespace sw;

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <iterator>
 
-#include "core/config.h"
-#include "train/model_bench.h"
+#include "config/config.h"
+#include "bench/model_bench.h"
 
 namespace sw {
 namespace {

@@ -1,11 +1,11 @@
-// LibTorch's profiler behind `bench --profile` (train/op_profile.h): counts and tables of a known workload.
+// LibTorch's profiler behind `bench --profile` (bench/op_profile.h): counts and tables of a known workload.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <filesystem>
 
 #include "core/error.h"
-#include "train/op_profile.h"
+#include "bench/op_profile.h"
 
 namespace {
 

@@ -1,5 +1,5 @@
 // .npy / .npz reader and writer: own ZIP container parsing, zlib raw inflate/deflate (see npz.h).
-#include "data/npz.h"
+#include "io/npz.h"
 
 #include <zlib.h>
 

@@ -1,4 +1,4 @@
-#include "train/op_profile.h"
+#include "bench/op_profile.h"
 
 #include <algorithm>
 #include <chrono>

@@ -9,8 +9,8 @@
 #include <iostream>
 #include <map>
 
-#include "core/config.h"
-#include "model_test_util.h"
+#include "config/config.h"
+#include "models/model_test_util.h"
 #include "models/sparse_world.h"
 
 namespace {

@@ -1,12 +1,12 @@
-// `sparseworld bench --mode loader` (data/loader_bench.h) on a small synthetic dataset: what it times and reports,
+// `sparseworld bench --mode loader` (bench/loader_bench.h) on a small synthetic dataset: what it times and reports,
 // including the side-by-side resize and GT point-set timings and the --scalar-resize / --reference-gt switches.
 #include <torch/torch.h>
 
-#include "core/config.h"
+#include "config/config.h"
 #include "data/image.h"
-#include "data/loader_bench.h"
+#include "bench/loader_bench.h"
 #include "test_util.h"
-#include "train_fixtures.h"
+#include "train/train_fixtures.h"
 
 namespace sw {
 namespace {

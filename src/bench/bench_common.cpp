@@ -1,4 +1,4 @@
-#include "train/bench_common.h"
+#include "bench/bench_common.h"
 
 #include <sys/resource.h>
 
@@ -13,7 +13,7 @@
 #include "core/log.h"
 #include "core/strings.h"
 #include "core/torch_compat.h"
-#include "train/op_profile.h"
+#include "bench/op_profile.h"
 
 #ifdef SW_WITH_CUDA
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -133,14 +133,6 @@ std::string cuda_runtime_version() {
 #else
   return "none";
 #endif
-}
-
-torch::Device resolve_device(const std::string& name) {
-  if (name != "cpu" && name != "cuda" && name != "auto")
-    SW_THROW(ConfigError, "bench: --device must be cpu, cuda or auto, got '", name, "'");
-  const bool want_cuda = name == "cuda" || (name == "auto" && torch::cuda::is_available());
-  if (want_cuda && !torch::cuda::is_available()) SW_THROW(ConfigError, "bench: --device cuda but no CUDA device");
-  return want_cuda ? torch::Device(torch::kCUDA, 0) : torch::Device(torch::kCPU);
 }
 
 void check_variant_names(const std::vector<std::string>& requested, const std::vector<std::string>& known,

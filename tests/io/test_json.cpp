@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "data/json.h"
+#include "io/json.h"
 #include "test_util.h"
 
 using namespace sw;
