@@ -27,14 +27,14 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(SwDependencies)
 
 # ---- one static library per area (src/<area>), acyclic dependencies (docs/architecture.md) -----------
-# core <- io <- data;  core <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;
+# core <- io <- data;  io <- synth;  core <- ops <- models;  ops <- losses;  data, ops <- eval;
 # data, eval, models <- config (the aggregate Config);  models, eval, io, config <- deploy;
 # eval, losses, models, data, synth, io, config <- train <- bench;  eval, data <- viz
 # (scripts/check_layers.py checks that the includes of every file follow these edges)
 set(SW_AREA_DEPS_core "")
 set(SW_AREA_DEPS_io "sw_core")
 set(SW_AREA_DEPS_data "sw_io")
-set(SW_AREA_DEPS_synth "sw_core")
+set(SW_AREA_DEPS_synth "sw_io")
 set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
 set(SW_AREA_DEPS_losses "sw_ops")

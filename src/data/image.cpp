@@ -1,7 +1,6 @@
 // Image pipeline (see image.h; docs/data-eval.md §3).
 #include "data/image.h"
 
-#include <jpeglib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -12,7 +11,6 @@
 #else
 #define SW_RESIZE_X86 0
 #endif
-#include <csetjmp>
 #include <cstdio>
 #include <cstring>
 
@@ -21,97 +19,28 @@
 #endif
 
 #include "core/error.h"
+#include "io/jpeg.h"
 #include "io/json.h"
 
 namespace sw {
 
-// ---------------------------------------------------------------- JPEG
+// ---------------------------------------------------------------- JPEG (io/jpeg.h)
 
 namespace {
 
-struct JpegErr {
-  jpeg_error_mgr mgr;
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-};
-
-void jpeg_error_exit(j_common_ptr cinfo) {
-  JpegErr* e = reinterpret_cast<JpegErr*>(cinfo->err);
-  (*cinfo->err->format_message)(cinfo, e->message);
-  std::longjmp(e->jump, 1);
-}
-
-void jpeg_quiet(j_common_ptr cinfo, int level) {
-  if (level < 0) cinfo->err->num_warnings++;  // a warning (e.g. premature end of data); trace messages ignored
-}
-
-// After jpeg_start_decompress: rows [row0, row1) (clamped; row1 < 0 = to the bottom) into `out`. A separate
-// function so that nothing it modifies lives in the frame that called setjmp.
-void read_rows(jpeg_decompress_struct* cinfo, ImageU8& out, int row0, int row1) {
-  const int W = static_cast<int>(cinfo->output_width), H = static_cast<int>(cinfo->output_height);
-  if (row1 < 0 || row1 > H) row1 = H;
-  row0 = std::max(0, std::min(row0, row1));
-  out.width = W;
-  out.height = row1 - row0;
-  out.channels = 3;
-  out.data.resize(static_cast<size_t>(out.width) * out.height * 3);
-  if (row0 > 0) jpeg_skip_scanlines(cinfo, static_cast<JDIMENSION>(row0));
-  while (static_cast<int>(cinfo->output_scanline) < row1) {
-    JSAMPROW row = out.data.data() + static_cast<size_t>(static_cast<int>(cinfo->output_scanline) - row0) * W * 3;
-    jpeg_read_scanlines(cinfo, &row, 1);
-  }
-}
-
-// Kept free of C++ objects with destructors between setjmp and longjmp. Decodes the rows [row0, row1) of the
-// image (clamped; row1 < 0 = to the bottom) in `space` (JCS_RGB or JCS_EXT_BGR); out.height = rows decoded.
-// The skipped top rows go through jpeg_skip_scanlines, which still decodes the context rows the fancy
-// upsampler needs, so the rows returned are bit-identical to those of a full decode (tested).
-// `*full_w`, `*full_h` receive the image size.
-bool decode_rows(const std::string& bytes, ImageU8& out, char* message, J_COLOR_SPACE space, int row0, int row1,
-                 int* full_w, int* full_h) {
-  jpeg_decompress_struct cinfo;
-  JpegErr err;
-  cinfo.err = jpeg_std_error(&err.mgr);
-  err.mgr.error_exit = jpeg_error_exit;
-  err.mgr.emit_message = jpeg_quiet;
-  if (setjmp(err.jump)) {
-    std::strncpy(message, err.message, JMSG_LENGTH_MAX);
-    jpeg_destroy_decompress(&cinfo);
-    return false;
-  }
-  jpeg_create_decompress(&cinfo);
-  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
-  jpeg_read_header(&cinfo, TRUE);
-  cinfo.out_color_space = space;
-  jpeg_start_decompress(&cinfo);
-  *full_w = static_cast<int>(cinfo.output_width);
-  *full_h = static_cast<int>(cinfo.output_height);
-  read_rows(&cinfo, out, row0, row1);
-  if (err.mgr.num_warnings > 0) {  // e.g. premature end of data: treated as corrupt
-    std::snprintf(message, JMSG_LENGTH_MAX, "corrupt or truncated JPEG data (%ld libjpeg warnings)",
-                  err.mgr.num_warnings);
-    jpeg_destroy_decompress(&cinfo);
-    return false;
-  }
-  if (cinfo.output_scanline < cinfo.output_height)
-    jpeg_abort_decompress(&cinfo);  // the rows below are not needed
-  else
-    jpeg_finish_decompress(&cinfo);
-  jpeg_destroy_decompress(&cinfo);
-  return true;
-}
-
-bool decode_rgb(const std::string& bytes, ImageU8& out, char* message) {
-  int w = 0, h = 0;
-  return decode_rows(bytes, out, message, JCS_RGB, 0, -1, &w, &h);
+ImageU8 image_of(JpegRows&& rows) {
+  ImageU8 img;
+  img.width = rows.width;
+  img.height = rows.height;
+  img.channels = 3;
+  img.data = std::move(rows.data);
+  return img;
 }
 
 }  // namespace
 
 ImageU8 decode_jpeg_libjpeg(const std::string& bytes, const std::string& what) {
-  ImageU8 img;
-  char message[JMSG_LENGTH_MAX] = {0};
-  if (!decode_rgb(bytes, img, message)) SW_THROW(DataError, what, ": cannot decode JPEG: ", message);
+  ImageU8 img = image_of(decode_jpeg(bytes, what));
   for (size_t i = 0; i < img.data.size(); i += 3) std::swap(img.data[i], img.data[i + 2]);  // RGB -> BGR
   return img;
 }
@@ -514,25 +443,6 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
   return out;
 }
 
-bool jpeg_size(const std::string& bytes, int* w, int* h, char* message) {
-  jpeg_decompress_struct cinfo;
-  JpegErr err;
-  cinfo.err = jpeg_std_error(&err.mgr);
-  err.mgr.error_exit = jpeg_error_exit;
-  err.mgr.emit_message = jpeg_quiet;
-  if (setjmp(err.jump)) {
-    std::strncpy(message, err.message, JMSG_LENGTH_MAX);
-    jpeg_destroy_decompress(&cinfo);
-    return false;
-  }
-  jpeg_create_decompress(&cinfo);
-  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
-  jpeg_read_header(&cinfo, TRUE);
-  *w = static_cast<int>(cinfo.image_width);
-  *h = static_cast<int>(cinfo.image_height);
-  jpeg_destroy_decompress(&cinfo);
-  return true;
-}
 
 }  // namespace
 
@@ -552,17 +462,17 @@ bool vector_resize_active() {
 }
 
 ImageU8 decode_augmented_jpeg(const std::string& bytes, const std::string& what, const ImageAug& aug) {
-  char message[JMSG_LENGTH_MAX] = {0};
+  std::string message;
   int W = 0, H = 0;
   if (!jpeg_size(bytes, &W, &H, message)) SW_THROW(DataError, what, ": cannot decode JPEG: ", message);
   ResizePlan p = plan_resize(W, H, aug);
-  ImageU8 rows;
+  JpegRows rows;
   int fw = 0, fh = 0;
   // at least one row is decoded, so that a stream corrupt from its start is reported even for an empty crop
   const int r0 = p.empty() ? 0 : p.sr0, r1 = p.empty() ? 1 : p.sr1;
-  if (!decode_rows(bytes, rows, message, JCS_EXT_BGR, r0, r1, &fw, &fh))
+  if (!decode_jpeg_rows(bytes, rows, message, /*bgr=*/true, r0, r1, &fw, &fh))
     SW_THROW(DataError, what, ": cannot decode JPEG: ", message);
-  return resize_crop_plan(rows, r0, p, aug);
+  return resize_crop_plan(image_of(std::move(rows)), r0, p, aug);
 }
 
 ImageU8 load_augmented_image(const std::string& path, const ImageAug& aug) {

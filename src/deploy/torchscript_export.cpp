@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "io/json.h"
 #include "core/version.h"
 #include "core/torch_compat.h"
 
@@ -35,19 +36,6 @@ std::string json_reals(const std::vector<double>& v) {
   for (size_t i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
   os << "]";
   return os.str();
-}
-
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (c == '\n') {
-      o += "\\n";
-      continue;
-    }
-    o += c;
-  }
-  return o;
 }
 
 /// A valid TorchScript class-name atom from a C++ module name ("sw::DecoderLayerImpl" -> "DecoderLayer").
@@ -153,7 +141,7 @@ std::string input_contract_json(const Config& cfg, const InferenceSettings& s, c
      << ", \"padding\": " << (s.vox.padding ? "true" : "false") << ", \"device\": \"" << o.device.str() << "\"},\n"
      << "  \"query_stamps\": " << json_list(stamps) << ",\n"
      << "  \"config_hash\": \"" << config_hash(cfg) << "\",\n"
-     << "  \"checkpoint\": \"" << json_escape(o.checkpoint) << "\",\n"
+     << "  \"checkpoint\": " << json::quote(o.checkpoint) << ",\n"
      << "  \"libtorch\": \"" << compat::torch_version() << "\",\n"
      << "  \"sparseworld\": \"" << sw::version() << "\"\n"
      << "}\n";

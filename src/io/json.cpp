@@ -1,6 +1,8 @@
 // Streaming JSON reader (see json.h). Recursive descent over a memory buffer; numbers via std::from_chars.
 #include "io/json.h"
 
+#include <cstdio>
+
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -445,6 +447,33 @@ size_t for_each_element_view(std::string_view text, const std::string& name,
 size_t for_each_element(const std::string& path, const std::function<void(const Value&, size_t)>& fn) {
   MappedFile f(path);
   return for_each_element_view(f.view(), path, fn);
+}
+
+std::string quote(std::string_view s) {
+  std::string out;
+  out.reserve(s.size() + 2);
+  out += '"';
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      case '\b': out += "\\b"; break;
+      case '\f': out += "\\f"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  out += '"';
+  return out;
 }
 
 }  // namespace sw::json

@@ -89,6 +89,10 @@ class MappedFile {
 /// Read a whole file into a string; DataError naming the file when it cannot be read.
 std::string read_text_file(const std::string& path);
 
+/// `s` as a JSON string literal, quotes included: '"' and '\\' escaped, control characters as \\n, \\t, \\r, \\b,
+/// \\f or \\u00XX (RFC 8259 §7); every JSON text the program writes quotes its strings with it.
+std::string quote(std::string_view s);
+
 /// "line L, column C (byte B)" of byte `offset` in `text`.
 std::string describe_offset(std::string_view text, size_t offset);
 

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "io/files.h"
 
 namespace sw {
 
@@ -322,8 +323,7 @@ NpyArray read_npy_member(const std::string& path, const std::string& name) {
   return parse_npy(read_zip_member(path, member), path + " member '" + member + "'");
 }
 
-void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
-               bool deflate) {
+std::string npz_bytes(const std::vector<std::pair<std::string, NpyArray>>& members, bool deflate) {
   std::string out, cd;
   for (const auto& m : members) {
     std::string name = m.first + ".npy";
@@ -335,7 +335,7 @@ void write_npz(const std::string& path, const std::vector<std::pair<std::string,
       z_stream s;
       std::memset(&s, 0, sizeof(s));
       if (deflateInit2(&s, Z_DEFAULT_COMPRESSION, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) != Z_OK)
-        SW_THROW(Error, path, ": zlib deflateInit2 failed");
+        SW_THROW(Error, "npz: zlib deflateInit2 failed");
       data.resize(deflateBound(&s, static_cast<uLong>(raw.size())));
       s.next_in = reinterpret_cast<Bytef*>(raw.data());
       s.avail_in = static_cast<uInt>(raw.size());
@@ -344,7 +344,7 @@ void write_npz(const std::string& path, const std::vector<std::pair<std::string,
       int rc = ::deflate(&s, Z_FINISH);
       data.resize(s.total_out);
       deflateEnd(&s);
-      if (rc != Z_STREAM_END) SW_THROW(Error, path, ": zlib deflate failed");
+      if (rc != Z_STREAM_END) SW_THROW(Error, "npz: zlib deflate failed (", rc, ")");
     }
     uint32_t offset = static_cast<uint32_t>(out.size());
     uint16_t method = deflate ? 8 : 0;
@@ -390,11 +390,22 @@ void write_npz(const std::string& path, const std::vector<std::pair<std::string,
   put32(out, static_cast<uint32_t>(cd.size()));
   put32(out, cd_off);
   put16(out, 0);
-  std::filesystem::path p(path);
-  if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
-  std::ofstream f(path, std::ios::binary);
-  if (!f) SW_THROW(DataError, path, ": cannot write file");
-  f.write(out.data(), static_cast<std::streamsize>(out.size()));
+  return out;
+}
+
+NpyArray uint8_array(std::vector<int64_t> shape, std::vector<uint8_t> data) {
+  NpyArray a;
+  a.descr = "|u1";
+  a.shape = std::move(shape);
+  SW_CHECK(a.numel() == static_cast<int64_t>(data.size()), "npy: data size ", data.size(), " != product of shape ",
+           a.shape_str(), " (", a.numel(), ")");
+  a.data = std::move(data);
+  return a;
+}
+
+void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
+               bool deflate) {
+  write_file_bytes(path, npz_bytes(members, deflate));
 }
 
 namespace {

@@ -45,7 +45,14 @@ std::string read_zip_member(const std::string& path, const std::string& member);
 /// Array `name` of an .npz ("semantics" or "semantics.npy").
 NpyArray read_npy_member(const std::string& path, const std::string& name);
 
-/// Write an .npz with the given (name without .npy, array) members; deflate or stored.
+/// The bytes of an .npz with the given (name without .npy, array) members, deflated (zlib level 6) or stored;
+/// numpy.savez_compressed's layout (fixed 1980-01-01 timestamps, no extra fields), so equal arrays give equal bytes.
+std::string npz_bytes(const std::vector<std::pair<std::string, NpyArray>>& members, bool deflate = true);
+
+/// A uint8 array ('|u1', C order) of `shape`; throws sw::Error when data.size() is not the product of the shape.
+NpyArray uint8_array(std::vector<int64_t> shape, std::vector<uint8_t> data);
+
+/// Write npz_bytes(members, deflate) to `path` (parent folders created).
 void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
                bool deflate = true);
 

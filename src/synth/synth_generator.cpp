@@ -24,6 +24,8 @@
 
 #include "core/error.h"
 #include "core/strings.h"
+#include "io/files.h"
+#include "io/json.h"
 #include "synth/synth_io.h"
 
 namespace sw::synth {
@@ -57,7 +59,7 @@ std::string quat_json(const Mat3& R) {
   return vec_json({q[0], q[1], q[2], q[3]});
 }
 
-std::string str_json(const std::string& s) { return "\"" + s + "\""; }
+std::string str_json(const std::string& s) { return json::quote(s); }
 
 /// Accumulates the records of one table as a JSON array, one record a line.
 struct Table {
@@ -406,12 +408,12 @@ void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRende
   const int64_t ts = key_frame_timestamp(s, k);
   const fs::path out(opt.out);
   for (size_t c = 0; c < r.cams.size(); ++c)
-    write_bytes((out / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
+    write_file_bytes((out / sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg")).string(),
                 jpeg_bytes(r.images[c].rgb, r.images[c].width, r.images[c].height, opt.jpeg_quality));
   if (opt.semantic_maps)
     for (size_t c = 0; c < r.cams.size(); ++c) {
       const CameraImage& im = r.images[c];
-      write_bytes((out / semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
+      write_file_bytes((out / semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
                   npz_bytes({{"semantics", {int64_t(im.height), int64_t(im.width)}, &im.cls}}));
     }
   if (opt.lidar_files) {
@@ -423,10 +425,10 @@ void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRende
       float v[5] = {float(q.x), float(q.y), float(q.z), lp.intensity, float(lp.ring)};
       bin.append(reinterpret_cast<const char*>(v), sizeof(v));
     }
-    write_bytes((out / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
+    write_file_bytes((out / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
   }
   std::vector<int64_t> shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
-  write_bytes((out / "gts" / scene_name(s) / make_token(opt.seed, "sample", s, k) / "labels.npz").string(),
+  write_file_bytes((out / "gts" / scene_name(s) / make_token(opt.seed, "sample", s, k) / "labels.npz").string(),
               npz_bytes({{"semantics", shape, &r.gt.semantics},
                          {"mask_lidar", shape, &r.gt.mask_lidar},
                          {"mask_camera", shape, &r.gt.mask_camera}}));
@@ -579,9 +581,9 @@ void WorldTables::write() const {
       {"scene", &t_scene_},     {"sample", &t_sample_},        {"sample_data", &t_sd_},
       {"ego_pose", &t_ego_},    {"instance", &t_inst_},        {"sample_annotation", &t_ann_},
       {"category", &t_cat_},    {"visibility", &t_vis_}};
-  for (const auto& [name, table] : tables) write_bytes((dir / (std::string(name) + ".json")).string(), table->text());
-  write_bytes((dir / "attribute.json").string(), "[]\n");
-  write_bytes((dir / "map.json").string(), "[]\n");
+  for (const auto& [name, table] : tables) write_file_bytes((dir / (std::string(name) + ".json")).string(), table->text());
+  write_file_bytes((dir / "attribute.json").string(), "[]\n");
+  write_file_bytes((dir / "map.json").string(), "[]\n");
 }
 
 /// splits/<name>.txt, one scene name a line (the loader's resolve_split format)
@@ -591,8 +593,8 @@ void write_splits(const SynthOptions& opt) {
   std::string train = "# synthetic train scenes (sparseworld synth --seed " + std::to_string(opt.seed) + ")\n";
   std::string val = "# synthetic val scenes (sparseworld synth --seed " + std::to_string(opt.seed) + ")\n";
   for (int s = 0; s < S; ++s) (s < S - nval ? train : val) += scene_name(s) + "\n";
-  write_bytes((fs::path(opt.out) / "splits" / "train.txt").string(), train);
-  write_bytes((fs::path(opt.out) / "splits" / "val.txt").string(), val);
+  write_file_bytes((fs::path(opt.out) / "splits" / "train.txt").string(), train);
+  write_file_bytes((fs::path(opt.out) / "splits" / "val.txt").string(), val);
 }
 
 // Writes the whole world into opt.out (an empty folder).

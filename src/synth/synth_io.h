@@ -1,5 +1,5 @@
-// File writers used by `sparseworld synth`: NumPy .npz (own ZIP writer, DEFLATE members via zlib), JPEG
-// (libjpeg-turbo), PNG (zlib), and a JPEG reader for the tests and the docs picture.
+// The synthetic world's file writers, on the formats of io/: .npy / .npz members that point at the generator's
+// buffers (io/npz.h), JPEG camera images (io/jpeg.h).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -14,21 +14,14 @@ struct NpyMember {
   const std::vector<uint8_t>* data = nullptr;
 };
 
-/// The bytes of a .npy v1.0 file of a uint8 C-order array (header padded to a multiple of 64 bytes, as numpy does).
+/// The bytes of a .npy v1.0 file of a uint8 C-order array (header padded to a multiple of 64 bytes, as numpy does);
+/// throws sw::Error when the data size is not the product of the shape.
 std::string npy_bytes(const std::vector<int64_t>& shape, const std::vector<uint8_t>& data);
 
-/// The bytes of a ZIP archive (numpy.savez_compressed layout: DEFLATE, fixed 1980-01-01 timestamp, no extras).
-std::string npz_bytes(const std::vector<NpyMember>& members, int level = 6);
+/// The bytes of an .npz of the members (io/npz.h npz_bytes: DEFLATE, numpy.savez_compressed's layout).
+std::string npz_bytes(const std::vector<NpyMember>& members);
 
-/// Writes `bytes` to `path`, creating parent folders; throws sw::DataError on failure.
-void write_bytes(const std::string& path, const std::string& bytes);
-
-/// Baseline JPEG of an RGB image (row-major, 3 bytes a pixel), 4:2:0 chroma subsampling.
+/// Baseline JPEG of an RGB image (row-major, 3 bytes a pixel), 4:2:0 chroma subsampling (io/jpeg.h).
 std::string jpeg_bytes(const std::vector<uint8_t>& rgb, int width, int height, int quality);
-/// Decodes a JPEG file to RGB; throws sw::DataError on failure.
-std::vector<uint8_t> read_jpeg(const std::string& path, int* width, int* height);
-
-/// 8-bit RGB PNG.
-std::string png_bytes(const std::vector<uint8_t>& rgb, int width, int height);
 
 }  // namespace sw::synth

@@ -65,15 +65,6 @@ void publish_alias(const fs::path& target, const fs::path& alias, bool symbolic)
   move_into_place(tmp, alias, "the link");
 }
 
-std::string json_quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
 }  // namespace
 
 void CheckpointManager::on_saved(int64_t epoch) {
@@ -149,11 +140,11 @@ bool CheckpointManager::update_best(int64_t epoch, const std::string& metric, do
   }
   publish_alias(epoch_path(epoch), best_path(), /*symbolic=*/false);
   write_text_atomically(fs::path(dir_) / "best.json",
-                        "{\"metric\": " + json_quoted(metric) + ", \"value\": " + format_double(value) +
-                            ", \"unit\": " + json_quoted(eval_metric_unit(metric)) +
+                        "{\"metric\": " + json::quote(metric) + ", \"value\": " + format_double(value) +
+                            ", \"unit\": " + json::quote(eval_metric_unit(metric)) +
                             ", \"higher_is_better\": " + (higher_is_better ? "true" : "false") +
                             ", \"epoch\": " + std::to_string(epoch) + ", \"checkpoint\": " +
-                            json_quoted(fs::path(epoch_path(epoch)).filename().string()) + "}\n");
+                            json::quote(fs::path(epoch_path(epoch)).filename().string()) + "}\n");
   return true;
 }
 

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "data/dataset.h"
+#include "io/json.h"
 #include "io/npz.h"
 #include "data/occ_gt.h"
 #include "data/nuscenes_tables.h"
@@ -344,19 +345,19 @@ void EvalRun::write_reports(EvalSummary& sum) const {
   std::ofstream(out / "planning_table.csv") << plan_table_csv(plan_->result, pinfo);
   sum.metrics_json_path = (out / "metrics.json").string();
   std::ofstream js(sum.metrics_json_path);
-  js << "{\n  \"protocol\": \"" << info.protocol << "\",\n  \"split\": \"" << split_ << "\",\n  \"num_samples\": " << n_
-     << ",\n  \"config_hash\": \"" << info.config_hash << "\",\n  \"checkpoint\": \"" << opts_.checkpoint_name
-     << "\",\n  \"units\": {";
+  js << "{\n  \"protocol\": " << json::quote(info.protocol) << ",\n  \"split\": " << json::quote(split_)
+     << ",\n  \"num_samples\": " << n_ << ",\n  \"config_hash\": " << json::quote(info.config_hash)
+     << ",\n  \"checkpoint\": " << json::quote(opts_.checkpoint_name) << ",\n  \"units\": {";
   // every value in the unit named for its key (scores and shares in percent, as the tables print them)
   bool first = true;
   for (const auto& [k, v] : sum.scalars) {
-    js << (first ? "\n" : ",\n") << "    \"" << k << "\": \"" << eval_metric_unit(k) << "\"";
+    js << (first ? "\n" : ",\n") << "    " << json::quote(k) << ": " << json::quote(eval_metric_unit(k));
     first = false;
   }
   js << "\n  },\n  \"metrics\": {";
   first = true;
   for (const auto& [k, v] : sum.scalars) {
-    js << (first ? "\n" : ",\n") << "    \"" << k << "\": " << json_number(eval_metric_in_report_units(k, v));
+    js << (first ? "\n" : ",\n") << "    " << json::quote(k) << ": " << json_number(eval_metric_in_report_units(k, v));
     first = false;
   }
   js << "\n  },\n  \"planning\": " << plan_result_json(*plan_) << "\n}\n";

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "core/strings.h"
+#include "io/json.h"
 #include "io/tensorboard.h"
 #include "train/evaluator.h"
 #include "train/progress.h"
@@ -21,23 +22,23 @@ namespace {
 class JsonlLog {
  public:
   explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
-  /// `epoch` is 1-based, as the log's "epoch N/E" and the checkpoint names; `texts` are plain words (no escaping);
+  /// `epoch` is 1-based, as the log's "epoch N/E" and the checkpoint names; `texts` are strings of the line;
   /// `units` (value name -> unit word), when given, becomes the line's "units" object.
   void write(const std::string& kind, int64_t step, int64_t epoch, const std::map<std::string, double>& values,
              const std::map<std::string, std::string>& texts = {},
              const std::map<std::string, std::string>& units = {}) {
-    out_ << "{\"kind\":\"" << kind << "\",\"step\":" << step << ",\"epoch\":" << epoch;
-    for (const auto& [k, v] : texts) out_ << ",\"" << k << "\":\"" << v << "\"";
+    out_ << "{\"kind\":" << json::quote(kind) << ",\"step\":" << step << ",\"epoch\":" << epoch;
+    for (const auto& [k, v] : texts) out_ << "," << json::quote(k) << ":" << json::quote(v);
     if (!units.empty()) {
       out_ << ",\"units\":{";
       bool first = true;
       for (const auto& [k, u] : units) {
-        out_ << (first ? "" : ",") << "\"" << k << "\":\"" << u << "\"";
+        out_ << (first ? "" : ",") << json::quote(k) << ":" << json::quote(u);
         first = false;
       }
       out_ << "}";
     }
-    for (const auto& [k, v] : values) out_ << ",\"" << k << "\":" << (std::isfinite(v) ? format_double(v) : "null");
+    for (const auto& [k, v] : values) out_ << "," << json::quote(k) << ":" << (std::isfinite(v) ? format_double(v) : "null");
     out_ << "}\n";
     out_.flush();
   }

@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <random>
 
-#include <jpeglib.h>
 
 #include "core/error.h"
 #include "data/image.h"
+#include "io/jpeg.h"
 #include "test_util.h"
 
 using namespace sw;
@@ -234,33 +234,14 @@ TEST(Image, ApplyAndNormalize) {
 
 namespace {
 
-/// Baseline JPEG of `img` (BGR) with libjpeg: quality 90, chroma subsampling h x v (2x2 = 4:2:0, 1x1 = 4:4:4).
-std::string encode_jpeg(const ImageU8& img, int h_samp, int v_samp) {
-  jpeg_compress_struct c;
-  jpeg_error_mgr err;
-  c.err = jpeg_std_error(&err);
-  jpeg_create_compress(&c);
-  unsigned char* buf = nullptr;
-  unsigned long size = 0;
-  jpeg_mem_dest(&c, &buf, &size);
-  c.image_width = static_cast<JDIMENSION>(img.width);
-  c.image_height = static_cast<JDIMENSION>(img.height);
-  c.input_components = 3;
-  c.in_color_space = JCS_EXT_BGR;
-  jpeg_set_defaults(&c);
-  jpeg_set_quality(&c, 90, TRUE);
-  c.comp_info[0].h_samp_factor = h_samp;
-  c.comp_info[0].v_samp_factor = v_samp;
-  jpeg_start_compress(&c, TRUE);
-  while (c.next_scanline < c.image_height) {
-    JSAMPROW row = const_cast<uint8_t*>(img.data.data()) + static_cast<size_t>(c.next_scanline) * img.width * 3;
-    jpeg_write_scanlines(&c, &row, 1);
-  }
-  jpeg_finish_compress(&c);
-  jpeg_destroy_compress(&c);
-  std::string out(reinterpret_cast<char*>(buf), size);
-  free(buf);
-  return out;
+/// Baseline JPEG of `img` (BGR): quality 90, chroma subsampling h x v (2x2 = 4:2:0, 1x1 = 4:4:4).
+std::string encode_bgr_jpeg(const ImageU8& img, int h_samp, int v_samp) {
+  JpegEncodeOptions o;
+  o.quality = 90;
+  o.bgr = true;
+  o.h_samp = h_samp;
+  o.v_samp = v_samp;
+  return encode_jpeg(img.data.data(), img.width, img.height, o);
 }
 
 void expect_fused_equals_reference(const std::string& bytes, const ImageAug& aug, const std::string& what) {
@@ -310,7 +291,7 @@ TEST(Image, FusedDecodeResizeCropIsExactOnSyntheticJpegs) {
     ImageU8 img = pattern(333, 211);
     for (int y = 0; y < img.height; ++y)  // smooth + texture, so that the decoder's upsampling matters
       for (int x = 0; x < img.width; ++x) img.at(y, x, 1) = static_cast<uint8_t>((x + 2 * y) & 255);
-    const std::string bytes = encode_jpeg(img, samp, samp);
+    const std::string bytes = encode_bgr_jpeg(img, samp, samp);
     auto aug = [](int rw, int rh, int cx, int cy, int ow, int oh, bool flip) {
       ImageAug a;
       a.resize = static_cast<double>(rw) / 333;
@@ -333,7 +314,7 @@ TEST(Image, FusedDecodeResizeCropIsExactOnSyntheticJpegs) {
 TEST(Image, FusedDecodeRefusesCorruptJpeg) {
   TempDir d;
   ImageU8 img = pattern(320, 180);
-  const std::string bytes = encode_jpeg(img, 2, 2);
+  const std::string bytes = encode_bgr_jpeg(img, 2, 2);
   const ImageAug a = test_augmentation(180, 320, 64, 176);
   sw::test::write_file(d / "trunc.jpg", bytes.substr(0, bytes.size() * 6 / 10));
   sw::test::write_file(d / "garbage.jpg", "not a jpeg at all");

@@ -10,9 +10,9 @@
 #include <filesystem>
 #include <memory>
 
-#include <jpeglib.h>
 
 #include "core/error.h"
+#include "io/jpeg.h"
 #include "data/dataset.h"
 #include "data/image.h"
 #include "data/loader.h"
@@ -46,28 +46,7 @@ void edit(const std::string& path, const std::string& from, const std::string& t
 std::string small_jpeg(int w, int h, int seed) {
   std::vector<uint8_t> px(static_cast<size_t>(w) * h * 3);
   for (size_t i = 0; i < px.size(); ++i) px[i] = static_cast<uint8_t>((i * 7 + seed * 31 + (i / 97)) & 255);
-  jpeg_compress_struct c;
-  jpeg_error_mgr err;
-  c.err = jpeg_std_error(&err);
-  jpeg_create_compress(&c);
-  unsigned char* buf = nullptr;
-  unsigned long size = 0;
-  jpeg_mem_dest(&c, &buf, &size);
-  c.image_width = static_cast<JDIMENSION>(w);
-  c.image_height = static_cast<JDIMENSION>(h);
-  c.input_components = 3;
-  c.in_color_space = JCS_RGB;
-  jpeg_set_defaults(&c);
-  jpeg_start_compress(&c, TRUE);
-  while (c.next_scanline < c.image_height) {
-    JSAMPROW row = px.data() + static_cast<size_t>(c.next_scanline) * w * 3;
-    jpeg_write_scanlines(&c, &row, 1);
-  }
-  jpeg_finish_compress(&c);
-  jpeg_destroy_compress(&c);
-  std::string out(reinterpret_cast<char*>(buf), size);
-  free(buf);
-  return out;
+  return encode_jpeg(px.data(), w, h);  // libjpeg's defaults: quality 75, 4:2:0
 }
 
 /// A world of `n` key frames under `root` in the on-disk layout: the hand-written tables of data_fixtures.h

@@ -97,3 +97,16 @@ TEST(Json, StreamsLargeTableFast) {
   std::printf("[ perf ] %d records, %.1f MB in %.3f s (%.0f MB/s)\n", n, text.size() / 1e6, secs,
               text.size() / 1e6 / secs);
 }
+
+TEST(Json, QuoteEscapesWhatRfc8259RequiresAndReadsBack) {
+  EXPECT_EQ(json::quote("plain words 1.5"), "\"plain words 1.5\"");
+  EXPECT_EQ(json::quote("a\"b\\c"), "\"a\\\"b\\\\c\"");
+  EXPECT_EQ(json::quote(std::string("t\tn\nr\rb\bf\f") + char(1) + char(0x1f)), "\"t\\tn\\nr\\rb\\bf\\f\\u0001\\u001f\"");
+  EXPECT_EQ(json::quote("caf\xc3\xa9"), "\"caf\xc3\xa9\"");  // UTF-8 passes through
+  // what quote writes, the reader gives back
+  const std::string nasty = std::string("quote \" backslash \\ newline \n tab \t bell ") + char(7);
+  const std::string doc = "{\"k\": " + json::quote(nasty) + "}";
+  auto d = json::Document::from_string(doc);
+  ASSERT_NE(d.root().find("k"), nullptr);
+  EXPECT_EQ(std::string(d.root().find("k")->str), nasty);
+}

@@ -9,6 +9,9 @@
 
 #include "core/error.h"
 #include "synth/synth_generator.h"
+#include "io/files.h"
+#include "io/jpeg.h"
+#include "io/png.h"
 #include "synth/synth_io.h"
 #include "test_util.h"
 
@@ -17,6 +20,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using sw::test::TempDir;
+
+/// A JPEG file decoded to RGB (io/jpeg.h).
+std::vector<uint8_t> read_rgb_jpeg(const std::string& path, int* w, int* h) {
+  JpegRows r = decode_jpeg(read_file_bytes(path), path);
+  *w = r.width;
+  *h = r.height;
+  return std::move(r.data);
+}
 
 // ---- a minimal JSON reader (objects, arrays, strings without escapes other than \" and \\, numbers, literals) ----
 struct Json {
@@ -196,7 +207,7 @@ TEST(SynthIo, NpzLoadsInNumpy) {
   std::vector<uint8_t> a(200 * 200 * 16), m(200 * 200 * 16);
   for (size_t k = 0; k < a.size(); ++k) a[k] = uint8_t((k * 7) % 18), m[k] = uint8_t(k % 3 == 0);
   std::vector<int64_t> shape = {200, 200, 16};
-  write_bytes(tmp / "labels.npz", npz_bytes({{"semantics", shape, &a}, {"mask_lidar", shape, &m}, {"mask_camera", shape, &m}}));
+  write_file_bytes(tmp / "labels.npz", npz_bytes({{"semantics", shape, &a}, {"mask_lidar", shape, &m}, {"mask_camera", shape, &m}}));
   auto r = sw::test::run(py + " -c \"import numpy as np; d=np.load('" + (tmp / "labels.npz") +
                          "'); s=d['semantics']; c=d['mask_camera']; "
                          "print(sorted(d.files), s.shape, s.dtype, c.dtype, int(s[3,4,5]), int(s.sum()), int(c.sum()))\"");
@@ -215,15 +226,15 @@ TEST(SynthIo, JpegAndPngRoundTrip) {
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) rgb[(size_t(y) * W + x) * 3] = uint8_t(x * 6), rgb[(size_t(y) * W + x) * 3 + 1] = 128,
                                 rgb[(size_t(y) * W + x) * 3 + 2] = uint8_t(y * 10);
-  write_bytes(tmp / "a.jpg", jpeg_bytes(rgb, W, H, 95));
+  write_file_bytes(tmp / "a.jpg", jpeg_bytes(rgb, W, H, 95));
   int w = 0, h = 0;
-  auto back = read_jpeg(tmp / "a.jpg", &w, &h);
+  auto back = read_rgb_jpeg(tmp / "a.jpg", &w, &h);
   ASSERT_EQ(w, W);
   ASSERT_EQ(h, H);
   double err = 0;
   for (size_t k = 0; k < rgb.size(); ++k) err += std::abs(int(back[k]) - int(rgb[k]));
   EXPECT_LT(err / rgb.size(), 3.0);
-  std::string png = png_bytes(rgb, W, H);
+  std::string png = encode_png(rgb.data(), W, H);
   EXPECT_EQ(png.substr(1, 3), "PNG");
 }
 
@@ -656,7 +667,7 @@ TEST(SynthRender, GtVoxelsProjectOntoPixelsOfTheirClass) {
     for (const Json& rec : sd.arr)
       if (rec["filename"].str.rfind(want, 0) == 0) {
         int W, H;
-        images.push_back(read_jpeg(dir / rec["filename"].str, &W, &H));
+        images.push_back(read_rgb_jpeg(dir / rec["filename"].str, &W, &H));
         ASSERT_EQ(W, 352);
         ASSERT_EQ(H, 198);
       }
@@ -677,7 +688,7 @@ TEST(SynthRender, GtVoxelsProjectOntoPixelsOfTheirClass) {
   int pw, ph;
   auto pic = sample_picture(r, &pw, &ph);
   EXPECT_EQ(pic.size(), size_t(pw) * ph * 3);
-  if (const char* out = std::getenv("SW_SYNTH_PICTURE")) write_bytes(out, png_bytes(pic, pw, ph));
+  if (const char* out = std::getenv("SW_SYNTH_PICTURE")) write_file_bytes(out, encode_png(pic.data(), pw, ph));
 }
 
 // ---- the output folder ------------------------------------------------------------------------------------------

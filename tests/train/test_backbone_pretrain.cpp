@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/image.h"
+#include "io/files.h"
+#include "io/jpeg.h"
 #include "io/npz.h"
 #include "synth/synth_generator.h"
 #include "synth/synth_io.h"
@@ -77,8 +79,10 @@ TEST(BackbonePretrain, SynthSemanticMapsAreTheClassesOfTheImagePixels) {
   for (const char* ch : {"CAM_FRONT", "CAM_BACK_LEFT"}) {
     const NuSampleData& sd = tables->key_frame(tables->scenes[0].samples[3], ch);
     const SemanticMap map = read_semantic_map(semantic_map_path(root, sd.filename));
-    int w = 0, h = 0;
-    const std::vector<uint8_t> rgb = synth::read_jpeg((fs::path(root) / sd.filename).string(), &w, &h);
+    const std::string jpg = (fs::path(root) / sd.filename).string();
+    const JpegRows img = decode_jpeg(read_file_bytes(jpg), jpg);
+    const int w = img.width, h = img.height;
+    const std::vector<uint8_t>& rgb = img.data;
     ASSERT_EQ(map.width, w);
     ASSERT_EQ(map.height, h);
     for (int y = 0; y < h; ++y)
@@ -104,14 +108,14 @@ TEST(BackbonePretrain, ABadSemanticMapIsAnErrorNamingTheFile) {
   const std::string missing = (d / "none.npz");
   EXPECT_NE(test::error_of<DataError>([&] { read_semantic_map(missing); }).find("none.npz"), std::string::npos);
   std::vector<uint8_t> three_d(2 * 2 * 2, 0), bad_label = {0, 1, 18, 2};
-  synth::write_bytes((d / "3d.npz"), synth::npz_bytes({{"semantics", {2, 2, 2}, &three_d}}));
+  write_file_bytes((d / "3d.npz"), synth::npz_bytes({{"semantics", {2, 2, 2}, &three_d}}));
   const std::string e3 = test::error_of<DataError>([&] { read_semantic_map((d / "3d.npz")); });
   EXPECT_NE(e3.find("3d.npz"), std::string::npos) << e3;
   EXPECT_NE(e3.find("(2, 2, 2)"), std::string::npos) << e3;
-  synth::write_bytes((d / "lab.npz"), synth::npz_bytes({{"semantics", {2, 2}, &bad_label}}));
+  write_file_bytes((d / "lab.npz"), synth::npz_bytes({{"semantics", {2, 2}, &bad_label}}));
   const std::string el = test::error_of<DataError>([&] { read_semantic_map((d / "lab.npz")); });
   EXPECT_NE(el.find("label 18"), std::string::npos) << el;
-  synth::write_bytes((d / "other.npz"), synth::npz_bytes({{"classes", {2, 2}, &bad_label}}));
+  write_file_bytes((d / "other.npz"), synth::npz_bytes({{"classes", {2, 2}, &bad_label}}));
   EXPECT_NE(test::error_of<DataError>([&] { read_semantic_map((d / "other.npz")); }).find("semantics"),
             std::string::npos);
 }
