@@ -13,7 +13,7 @@ set(SW_TEST_EXTRA_LIBS_deploy sw_synth)
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")
 foreach(area IN LISTS _areas)
   if(NOT IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${area}" OR area STREQUAL "python" OR area STREQUAL "fuzz"
-     OR area STREQUAL "layers")
+     OR area STREQUAL "layers" OR area STREQUAL "bench_json")
     continue()
   endif()
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp")
@@ -56,6 +56,16 @@ add_test(NAME layers_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOUR
 add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/doc_commands.py"
          --root "${CMAKE_SOURCE_DIR}" --bin $<TARGET_FILE:sparseworld> --shared "${CMAKE_SOURCE_DIR}/../shared")
 set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow)
+
+# Our JSON reader side by side with nlohmann-json and simdjson on nuScenes tables (tests/bench_json; a benchmark,
+# not a test; docs/architecture.md, "File formats"): built when both libraries are installed (Debian:
+# nlohmann-json3-dev libsimdjson-dev), the project itself needs neither.
+find_package(nlohmann_json 3 QUIET)
+find_package(simdjson QUIET)
+if(nlohmann_json_FOUND AND simdjson_FOUND)
+  add_executable(bench_json "${CMAKE_CURRENT_SOURCE_DIR}/bench_json/bench_json.cpp")
+  target_link_libraries(bench_json PRIVATE sw_io nlohmann_json::nlohmann_json simdjson::simdjson)
+endif()
 
 # ---- libFuzzer targets (opt-in): the .npy/.npz reader and the JSON/table reader, built from their sources with
 # clang's -fsanitize=fuzzer,address,undefined and without LibTorch. Configure a separate build directory with
