@@ -13,7 +13,7 @@ set(SW_TEST_EXTRA_LIBS_deploy sw_synth)
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")
 foreach(area IN LISTS _areas)
   if(NOT IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${area}" OR area STREQUAL "python" OR area STREQUAL "fuzz"
-     OR area STREQUAL "layers" OR area STREQUAL "bench_json")
+     OR area STREQUAL "layers" OR area STREQUAL "bench_formats")
     continue()
   endif()
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp")
@@ -57,14 +57,20 @@ add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/
          --root "${CMAKE_SOURCE_DIR}" --bin $<TARGET_FILE:sparseworld> --shared "${CMAKE_SOURCE_DIR}/../shared")
 set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow)
 
-# Our JSON reader side by side with nlohmann-json and simdjson on nuScenes tables (tests/bench_json; a benchmark,
-# not a test; docs/architecture.md, "File formats"): built when both libraries are installed (Debian:
-# nlohmann-json3-dev libsimdjson-dev), the project itself needs neither.
+# Our file formats side by side with libraries (tests/bench_formats; benchmarks, not tests; docs/architecture.md,
+# "File formats: ours or a library"): the JSON reader against nlohmann-json and simdjson (built when both are
+# installed: Debian nlohmann-json3-dev libsimdjson-dev), the PNG writer against libpng (libpng-dev). The project
+# itself needs none of them.
 find_package(nlohmann_json 3 QUIET)
 find_package(simdjson QUIET)
 if(nlohmann_json_FOUND AND simdjson_FOUND)
-  add_executable(bench_json "${CMAKE_CURRENT_SOURCE_DIR}/bench_json/bench_json.cpp")
+  add_executable(bench_json "${CMAKE_CURRENT_SOURCE_DIR}/bench_formats/bench_json.cpp")
   target_link_libraries(bench_json PRIVATE sw_io nlohmann_json::nlohmann_json simdjson::simdjson)
+endif()
+find_package(PNG QUIET)
+if(PNG_FOUND)
+  add_executable(bench_png "${CMAKE_CURRENT_SOURCE_DIR}/bench_formats/bench_png.cpp")
+  target_link_libraries(bench_png PRIVATE sw_io PNG::PNG)
 endif()
 
 # ---- libFuzzer targets (opt-in): the .npy/.npz reader and the JSON/table reader, built from their sources with
