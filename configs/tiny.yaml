@@ -45,15 +45,18 @@ data:
                               # (docs/training.md, "A pretrained backbone")
   num_workers: 2
 train:
-  epochs: 10
-  finetune_epoch: 4           # 200 pretraining steps, then 300 finetuning steps (forecast steps K = 1 .. 6)
+  epochs: 14
+  finetune_epoch: 5           # 180 pretraining steps, then 324 finetuning steps: forecast steps K = 1 .. 5 for 36 steps
+                              # each, K = 6 (3 s) for the last 144 (with 10 x 50 and finetuning from epoch 4, the 3 s step
+                              # trained for 50 steps; the forecast mIoU at 3 s was 4.80 instead of 6.68 on seed 17;
+                              # docs/training.md, "The forecast curriculum at 36 steps an epoch")
   batch_size: 1
   lr: 1.0e-3
   warmup_iters: 50
-  max_iters_per_epoch: 50   # keeps the demo within minutes on 2 cores; 0 = whole epochs
+  max_iters_per_epoch: 36     # keeps the demo within minutes on 2 cores (504 steps); 0 = whole epochs
   lr_mult: [cls_branch=5]     # every classifier (the decoder layers' and the forecast head's) at 5x the rate: they start
                               # from the 0.01 prior (bias -4.6) and AdamW moves a weight by about lr a step, so at 1e-3
-                              # the 500 steps ended with the scores hugging the 0.35 threshold
+                              # the demo's 500 steps ended with the scores hugging the 0.35 threshold
   loss:
     focal_alpha: 0.5          # the reference's 0.25 weighs the negatives 3:1 and holds the scores down; with both
                               # changes the median score of well-placed points is 0.53 instead of 0.38, the 2 s forecast
