@@ -53,7 +53,7 @@ if [ ! -f "$BACKBONE" ]; then
   "$BIN" pretrain-backbone --config configs/tiny.yaml --set "data.dataroot=$DATA" --out "$BACKBONE" \
     --json "$WORK/backbone_seg.json"
 fi
-stage 5 "training configs/tiny.yaml into $WORK" "about 18 min; the progress line shows the time left"
+stage 5 "training configs/tiny.yaml into $WORK" "about 21 min; the progress line shows the time left"
 "$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
   --set "model.backbone.pretrained=$BACKBONE" "${EXTRA[@]}" --resume auto
 CKPT="$WORK/checkpoints/latest.pt"
