@@ -129,15 +129,14 @@ def functions(path):
     text = code_only(open(path, errors="replace").read())
     stack = []  # kinds of the open braces: 'scope' (namespace, class, ...), 'fn', 'other'
     stmt, line, out = [], 1, []
-    stmt_line = 1
     for c in text:
         if c == "\n":
             line += 1
         if c == "{":
             head = "".join(stmt).strip()
             at_scope = all(k == "scope" for k, *_ in stack)
-            if at_scope and SCOPE_RE.search(head) and "(" not in head.split("{")[0].split("=")[0][-1:]:
-                kind = "scope" if not re.search(r"\)\s*(const|noexcept|override|final|\s)*$", head) else "fn"
+            if at_scope and SCOPE_RE.search(head) and not re.search(r"\)\s*(const|noexcept|override|final|\s)*$", head):
+                kind = "scope"
             elif at_scope and re.search(r"\)\s*(const|noexcept|override|final|mutable|->\s*[\w:<>,\s*&]+|\s)*$", head) \
                     and not CONTROL_RE.match(head) and not head.rstrip().endswith("="):
                 kind = "fn"
@@ -158,8 +157,6 @@ def functions(path):
         elif c == ";":
             stmt = []
         else:
-            if not stmt:
-                stmt_line = line
             stmt.append(c)
     return out
 

@@ -2,17 +2,13 @@
 
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 
 #include "core/error.h"
+#include "io/json.h"
 
 namespace sw {
 
-std::string read_file_bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  SW_CHECK_DATA(f.good(), "cannot read '", path, "'");
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
+std::string read_file_bytes(const std::string& path) { return json::read_text_file(path); }
 
 void write_file_bytes(const std::string& path, const std::string& bytes) {
   const std::filesystem::path p(path);

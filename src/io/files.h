@@ -4,7 +4,7 @@
 
 namespace sw {
 
-/// The file's bytes; sw::DataError naming the file when it cannot be read.
+/// The file's bytes (json::read_text_file: "<path>: cannot open file" / "read failed" as sw::DataError).
 std::string read_file_bytes(const std::string& path);
 
 /// `bytes` into `path`, creating parent folders; sw::DataError naming the file on failure. Not atomic: for

@@ -10,20 +10,12 @@
 
 #include "core/error.h"
 #include "io/files.h"
+#include "io/json.h"
 
 namespace sw {
 
 namespace {
 
-std::string read_binary(const std::string& path) {
-  std::ifstream f(path, std::ios::binary | std::ios::ate);
-  if (!f) SW_THROW(DataError, path, ": cannot open file");
-  std::streamoff n = f.tellg();
-  std::string s(static_cast<size_t>(n), '\0');
-  f.seekg(0);
-  if (n > 0 && !f.read(s.data(), n)) SW_THROW(DataError, path, ": read failed");
-  return s;
-}
 
 uint16_t u16(const std::string& s, size_t o) {
   return static_cast<uint16_t>(static_cast<uint8_t>(s[o]) | (static_cast<uint8_t>(s[o + 1]) << 8));
@@ -298,17 +290,17 @@ std::string serialize_npy(const NpyArray& a) {
   return out;
 }
 
-NpyArray read_npy_file(const std::string& path) { return parse_npy(read_binary(path), path); }
+NpyArray read_npy_file(const std::string& path) { return parse_npy(json::read_text_file(path), path); }
 
 std::vector<std::string> list_zip_members(const std::string& path) {
-  std::string z = read_binary(path);
+  std::string z = json::read_text_file(path);
   std::vector<std::string> names;
   for (const auto& e : zip_directory(z, path)) names.push_back(e.name);
   return names;
 }
 
 std::string read_zip_member(const std::string& path, const std::string& member) {
-  std::string z = read_binary(path);
+  std::string z = json::read_text_file(path);
   auto dir = zip_directory(z, path);
   std::string names;
   for (const auto& e : dir) {
@@ -432,7 +424,7 @@ std::vector<uint8_t> occ_member(const std::string& z, const std::vector<ZipEntry
 }  // namespace
 
 Occ3DLabels read_occ3d_labels(const std::string& path, bool with_masks) {
-  std::string z = read_binary(path);
+  std::string z = json::read_text_file(path);
   auto dir = zip_directory(z, path);
   std::string names;
   for (const auto& e : dir) names += (names.empty() ? "" : ", ") + e.name;
