@@ -24,6 +24,7 @@ endif()
 option(SW_USE_CCACHE "Compile through ccache when it is installed and no CMAKE_CXX_COMPILER_LAUNCHER is given" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
 include(SwDependencies)
 
 # ---- one static library per area (src/<area>), acyclic dependencies (docs/architecture.md) -----------
@@ -39,7 +40,7 @@ set(SW_AREA_DEPS_ops "sw_core")
 set(SW_AREA_DEPS_models "sw_ops")
 set(SW_AREA_DEPS_losses "sw_ops")
 set(SW_AREA_DEPS_eval "sw_data;sw_ops")
-set(SW_AREA_DEPS_config "sw_data;sw_eval;sw_models")
+set(SW_AREA_DEPS_config "sw_data;sw_eval;sw_models;sw_losses")
 set(SW_AREA_DEPS_deploy "sw_models;sw_eval;sw_io;sw_config")
 set(SW_AREA_DEPS_train "sw_eval;sw_losses;sw_models;sw_data;sw_synth;sw_io;sw_config")
 set(SW_AREA_DEPS_bench "sw_train")
@@ -68,7 +69,8 @@ foreach(area IN LISTS SW_AREAS)
     target_link_libraries(sw_${area} INTERFACE sw_deps ${SW_AREA_DEPS_${area}})
   endif()
 endforeach()
-target_include_directories(sw_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
+target_include_directories(sw_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>"
+                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/sparseworld>")
 # the version reaches one translation unit only (src/core/version.h), so a bump does not rebuild the project
 set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/core/version.cpp" PROPERTIES
                             COMPILE_DEFINITIONS SW_VERSION="${PROJECT_VERSION}")
@@ -118,6 +120,31 @@ if(SW_USE_PCH)
   target_precompile_headers(sparseworld REUSE_FROM sw_core)
 endif()
 sw_apply_warnings(sparseworld)
+
+# ---- install: the program, the area libraries, their headers and a CMake package --------------------
+# cmake --install build --prefix P, then find_package(SparseWorld) with CMAKE_PREFIX_PATH=P (examples/cpp;
+# docs/development.md, "Installing")
+include(CMakePackageConfigHelpers)
+set(SW_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/SparseWorld")
+install(TARGETS sparseworld RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+set(_sw_lib_targets sw_deps sw_headeronly)
+foreach(area IN LISTS SW_AREAS)
+  list(APPEND _sw_lib_targets sw_${area})
+endforeach()
+install(TARGETS ${_sw_lib_targets} EXPORT SparseWorldTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+install(DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/src/" DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/sparseworld"
+        FILES_MATCHING PATTERN "*.h" PATTERN "cli" EXCLUDE)
+install(EXPORT SparseWorldTargets NAMESPACE SparseWorld:: DESTINATION "${SW_INSTALL_CMAKEDIR}")
+set(SW_LINKS_CLI11_TARGET OFF)
+if(TARGET CLI11::CLI11)
+  set(SW_LINKS_CLI11_TARGET ON)
+endif()
+configure_package_config_file("${CMAKE_CURRENT_SOURCE_DIR}/cmake/SparseWorldConfig.cmake.in"
+                              "${CMAKE_CURRENT_BINARY_DIR}/SparseWorldConfig.cmake" INSTALL_DESTINATION "${SW_INSTALL_CMAKEDIR}")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/SparseWorldConfigVersion.cmake"
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/SparseWorldConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/SparseWorldConfigVersion.cmake"
+              "${CMAKE_CURRENT_SOURCE_DIR}/cmake/SwOfflineTargets.cmake" DESTINATION "${SW_INSTALL_CMAKEDIR}")
 
 # ---- tests: one binary per area, mirroring src/ ---------------------------------------------
 if(SW_BUILD_TESTS)

@@ -16,34 +16,20 @@ if(SW_OFFLINE_DEPS)
   if(NOT EXISTS "${_d}/include_first/spdlog/spdlog.h")
     message(FATAL_ERROR "SW_OFFLINE_DEPS=${_d} lacks include_first/spdlog; re-run scripts/pack_offline_deps.sh")
   endif()
-  foreach(lib yaml-cpp jpeg z gtest)
-    if(NOT EXISTS "${_d}/lib/lib${lib}.a")
-      message(FATAL_ERROR "SW_OFFLINE_DEPS=${_d} lacks lib/lib${lib}.a; re-run scripts/pack_offline_deps.sh")
-    endif()
-  endforeach()
-  add_library(yaml-cpp STATIC IMPORTED)
-  set_target_properties(yaml-cpp PROPERTIES IMPORTED_LOCATION "${_d}/lib/libyaml-cpp.a"
-                        INTERFACE_INCLUDE_DIRECTORIES "${_d}/include")
-  add_library(JPEG::JPEG STATIC IMPORTED)
-  set_target_properties(JPEG::JPEG PROPERTIES IMPORTED_LOCATION "${_d}/lib/libjpeg.a"
-                        INTERFACE_INCLUDE_DIRECTORIES "${_d}/include")
-  add_library(ZLIB::ZLIB STATIC IMPORTED)
-  set_target_properties(ZLIB::ZLIB PROPERTIES IMPORTED_LOCATION "${_d}/lib/libz.a"
-                        INTERFACE_INCLUDE_DIRECTORIES "${_d}/include")
-  add_library(Eigen3::Eigen INTERFACE IMPORTED)
-  set_target_properties(Eigen3::Eigen PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_d}/include/eigen3")
-  add_library(GTest::gtest STATIC IMPORTED)
-  set_target_properties(GTest::gtest PROPERTIES IMPORTED_LOCATION "${_d}/lib/libgtest.a"
-                        INTERFACE_INCLUDE_DIRECTORIES "${_d}/include" INTERFACE_LINK_LIBRARIES Threads::Threads)
+  include(SwOfflineTargets)  # yaml-cpp, JPEG::JPEG, PNG::PNG, ZLIB::ZLIB, Eigen3::Eigen, GTest::gtest
+  sw_offline_targets("${_d}")
   add_library(sw_headeronly INTERFACE)
   # -I (searched before every -isystem): spdlog's fmt wins over the newer fmt inside the wheel's torch/include
-  target_include_directories(sw_headeronly BEFORE INTERFACE "${_d}/include_first")
-  target_include_directories(sw_headeronly INTERFACE "${_d}/include")
+  # (build tree only: the prefix may lie inside the source tree, which an installed package must not point into;
+  # an installed SparseWorldConfig.cmake adds the prefix's folders itself)
+  target_include_directories(sw_headeronly BEFORE INTERFACE "$<BUILD_INTERFACE:${_d}/include_first>")
+  target_include_directories(sw_headeronly INTERFACE "$<BUILD_INTERFACE:${_d}/include>")
   # spdlog and fmt as header-only libraries (no ABI coupling with the wheel's bundled fmt)
   target_compile_definitions(sw_headeronly INTERFACE SPDLOG_HEADER_ONLY SPDLOG_FMT_EXTERNAL FMT_HEADER_ONLY)
 else()
   find_package(ZLIB REQUIRED)
   find_package(JPEG REQUIRED)
+  find_package(PNG REQUIRED)
   find_package(yaml-cpp REQUIRED)
   find_package(Eigen3 REQUIRED NO_MODULE)
   find_package(fmt REQUIRED)
@@ -84,7 +70,7 @@ add_library(sw_deps INTERFACE)
 # symbols of its own (e.g. std::filesystem::remove_all), and when it comes first in the search order our calls
 # bind to its copy, which jumped to address 0 on the GPU machine (docs/gpu.md). Harmless elsewhere.
 target_link_libraries(sw_deps INTERFACE "-Wl,--push-state,--no-as-needed" stdc++ "-Wl,--pop-state"
-                      ${TORCH_LIBRARIES} Threads::Threads ZLIB::ZLIB JPEG::JPEG yaml-cpp Eigen3::Eigen sw_headeronly)
+                      ${TORCH_LIBRARIES} Threads::Threads ZLIB::ZLIB JPEG::JPEG PNG::PNG yaml-cpp Eigen3::Eigen sw_headeronly)
 set(SW_EXTRA_INCLUDE_DIRS "" CACHE STRING "Extra include folders (e.g. the nccl.h of the NCCL wheel)")
 if(SW_EXTRA_INCLUDE_DIRS)
   target_include_directories(sw_deps INTERFACE ${SW_EXTRA_INCLUDE_DIRS})

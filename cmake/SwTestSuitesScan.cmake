@@ -16,13 +16,17 @@ foreach(line IN LISTS lines)
   if(line MATCHES "^([^ #][^ ]*)\\.( .*)?$")
     set(suite "${CMAKE_MATCH_1}")
     set(labels "${area}")
+    # COST: on a fresh build folder (no CTestCostData.txt yet, as on CI) ctest -j starts the costlier entries
+    # first, so the minute-long suites overlap with the short ones instead of finishing alone at the end
+    set(cost 1)
     if(suite IN_LIST slow)
       list(APPEND labels slow)
+      set(cost 100)
     endif()
     set(name "${TARGET}:${suite}")
     string(APPEND body "add_test([==[${name}]==] [==[${EXE}]==] [==[--gtest_filter=${suite}.*]==] --gtest_color=no)\n")
     string(APPEND body "set_tests_properties([==[${name}]==] PROPERTIES WORKING_DIRECTORY [==[${WORKDIR}]==] "
-                       "TIMEOUT ${TIMEOUT} LABELS [==[${labels}]==] ENVIRONMENT [==[${ENVIRONMENT}]==])\n")
+                       "TIMEOUT ${TIMEOUT} LABELS [==[${labels}]==] COST ${cost} ENVIRONMENT [==[${ENVIRONMENT}]==])\n")
     math(EXPR count "${count} + 1")
   endif()
 endforeach()

@@ -7,7 +7,7 @@ PKGS=(
   build-essential cmake ninja-build ccache pkg-config
   libtorch-dev            # LibTorch 1.13 (CPU)
   libeigen3-dev libopencv-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
-  libgtest-dev googletest zlib1g-dev libjpeg62-turbo-dev
+  libgtest-dev googletest zlib1g-dev libpng-dev libjpeg62-turbo-dev
   libgloo-dev             # headers of the Gloo backend inside LibTorch (c10d ProcessGroupGloo)
   python3-torch python3-numpy   # interoperability tests (TorchScript from Python, checkpoint converter)
   python3-pil             # the Pillow-equality tests of the BICUBIC resize (tests/data/test_image.cpp)

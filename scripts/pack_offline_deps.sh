@@ -23,13 +23,15 @@ cp -r /usr/include/CLI "$OUT/include/"
 # static libraries and their headers
 cp -r /usr/include/yaml-cpp "$OUT/include/"
 cp /usr/include/jpeglib.h /usr/include/jerror.h /usr/include/jmorecfg.h "/usr/include/$MA/jconfig.h" "$OUT/include/"
-cp /usr/include/zlib.h "/usr/include/$MA/zconf.h" "$OUT/include/" 2>/dev/null || cp /usr/include/zlib.h /usr/include/zconf.h "$OUT/include/"
+cp /usr/include/libpng16/png.h /usr/include/libpng16/pngconf.h /usr/include/libpng16/pnglibconf.h "$OUT/include/"
+cp /usr/include/zlib.h "/usr/include/$MA/zconf.h" "$OUT/include/" 2>/dev/null || cp /usr/include/libpng16/png.h /usr/include/libpng16/pngconf.h /usr/include/libpng16/pnglibconf.h "$OUT/include/"
+cp /usr/include/zlib.h /usr/include/zconf.h "$OUT/include/"
 cp -r /usr/include/gtest "$OUT/include/"
-for l in libyaml-cpp.a libjpeg.a libz.a libgtest.a; do cp "$LIB/$l" "$OUT/lib/"; done
+for l in libyaml-cpp.a libjpeg.a libpng16.a libz.a libgtest.a; do cp "$LIB/$l" "$OUT/lib/"; done
 
 cat > "$OUT/README.txt" <<EOT
 SparseWorld offline dependency prefix, packed $(date -u +%Y-%m-%dT%H:%MZ) on $(. /etc/os-release; echo "$PRETTY_NAME")
-from Debian packages: $(dpkg-query -W -f='${Package} ${Version}; ' libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev libjpeg62-turbo-dev zlib1g-dev libgtest-dev 2>/dev/null)
+from Debian packages: $(dpkg-query -W -f='${Package} ${Version}; ' libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev libjpeg62-turbo-dev libpng-dev zlib1g-dev libgtest-dev 2>/dev/null)
 Use: cmake -DSW_OFFLINE_DEPS=<this folder> ... (scripts/build_gpu.sh does this)
 EOT
 du -sh "$OUT"

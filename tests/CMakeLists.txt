@@ -51,26 +51,25 @@ add_test(NAME docs_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE
 # (scripts/check_layers.py; docs/architecture.md), and the checker's own test on planted trees.
 add_test(NAME layers_check COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/check_layers.py" --root "${CMAKE_SOURCE_DIR}")
 add_test(NAME layers_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/layers/test_check_layers.py")
+# The installed package: cmake --install, examples/cpp built against the prefix, its stream_scene against
+# `sparseworld infer` (tests/install/check_install.sh; docs/development.md, "Installing").
+add_test(NAME install_check COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh" "${CMAKE_BINARY_DIR}"
+         "${CMAKE_SOURCE_DIR}" "${SW_PYTHON}")
+set_tests_properties(install_check PROPERTIES TIMEOUT 900 LABELS slow COST 200)  # COST: cmake/SwTestSuitesScan.cmake
 # The documented commands, run against a small synthetic world (scripts/doc_commands.py; docs/development.md,
 # "The docs check"); the real-data blocks run when ../shared/realdata is there.
 add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/doc_commands.py"
          --root "${CMAKE_SOURCE_DIR}" --bin $<TARGET_FILE:sparseworld> --shared "${CMAKE_SOURCE_DIR}/../shared")
-set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow)
+set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow COST 400)
 
 # Our file formats side by side with libraries (tests/bench_formats; benchmarks, not tests; docs/architecture.md,
 # "File formats: ours or a library"): the JSON reader against nlohmann-json and simdjson (built when both are
-# installed: Debian nlohmann-json3-dev libsimdjson-dev), the PNG writer against libpng (libpng-dev). The project
-# itself needs none of them.
+# installed: Debian nlohmann-json3-dev libsimdjson-dev). The project itself needs neither.
 find_package(nlohmann_json 3 QUIET)
 find_package(simdjson QUIET)
 if(nlohmann_json_FOUND AND simdjson_FOUND)
   add_executable(bench_json "${CMAKE_CURRENT_SOURCE_DIR}/bench_formats/bench_json.cpp")
   target_link_libraries(bench_json PRIVATE sw_io nlohmann_json::nlohmann_json simdjson::simdjson)
-endif()
-find_package(PNG QUIET)
-if(PNG_FOUND)
-  add_executable(bench_png "${CMAKE_CURRENT_SOURCE_DIR}/bench_formats/bench_png.cpp")
-  target_link_libraries(bench_png PRIVATE sw_io PNG::PNG)
 endif()
 
 # ---- libFuzzer targets (opt-in): the .npy/.npz reader and the JSON/table reader, built from their sources with

@@ -19,6 +19,7 @@
 #include "data/dataset.h"
 #include "data/image.h"
 #include "io/json.h"
+#include "io/json_writer.h"
 #include "data/loader.h"
 #include "data/photometric.h"
 
@@ -52,14 +53,6 @@ double cpu_seconds() {
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-std::string q(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) >= 0x20) o += c;
-  }
-  return o + "\"";
-}
 
 // The jitter step alone, side by side: the scalar transcription of the spec (decode planes -> per-pixel jitter ->
 // normalise, the loader's path before the vector pass) and the loader's fused vectorised pass, on random pixels of
@@ -97,16 +90,15 @@ std::pair<double, double> time_photometric(const DataConfig& cfg, uint64_t seed,
 std::pair<double, double> time_resize(const std::vector<std::string>& paths, const ImageAug& aug, int reps) {
   std::vector<std::string> bytes;
   for (const auto& p : paths) bytes.push_back(json::read_text_file(p));  // as load_augmented_image reads them
-  const bool was = vector_resize_active();
   double t[2] = {0, 0};
   for (int r = 0; r < reps; ++r)
     for (int v = 0; v < 2; ++v) {
-      set_vector_resize_enabled(v == 1);
+      ImageAug a = aug;
+      a.vector_passes = v == 1;
       const auto t0 = std::chrono::steady_clock::now();
-      for (size_t i = 0; i < bytes.size(); ++i) decode_augmented_jpeg(bytes[i], paths[i], aug);
+      for (size_t i = 0; i < bytes.size(); ++i) decode_augmented_jpeg(bytes[i], paths[i], a);
       t[v] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
-  set_vector_resize_enabled(was);
   const double n = static_cast<double>(reps) * static_cast<double>(bytes.size());
   return {1e3 * t[0] / n, 1e3 * t[1] / n};
 }
@@ -164,9 +156,9 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
     r.gt = o.gt == "on" || (o.gt == "auto" && fs::exists(gt0));
     ds->options().load_occ = r.gt;
   }
-  set_vector_resize_enabled(!o.scalar_resize);
+  ds->options().vector_resize = !o.scalar_resize;
   r.reference_gt = o.reference_gt;
-  r.vector_resize = vector_resize_active();
+  r.vector_resize = !o.scalar_resize && vector_resize_supported();
   // warm-up (untimed, calling thread): page cache, allocator, first-touch
   std::vector<std::string> first_paths;
   ImageAug first_aug;
@@ -220,7 +212,6 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
     std::tie(r.photometric_ms_reference, r.photometric_ms) =
         time_photometric(cfg, o.seed, static_cast<int>(std::max<int64_t>(r.images_per_sample, 6)));
   std::tie(r.resize_ms_scalar, r.resize_ms_vector) = time_resize(first_paths, first_aug, 2);
-  set_vector_resize_enabled(true);
   if (r.gt) std::tie(r.gt_points_ms_reference, r.gt_points_ms, r.occ_read_ms) = time_gt(*ds, first_sample, 3);
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
@@ -229,50 +220,49 @@ LoaderBenchResult run_loader_bench(const DataConfig& cfg, const TemporalOptions&
 }
 
 std::string loader_bench_json(const LoaderBenchResult& r, const std::string& config_hash) {
-  auto n = [](double v) { return format_double(v); };
-  std::string o = "{\n";
-  auto add = [&](const std::string& k, const std::string& v, bool last = false) {
-    o += "  " + q(k) + ": " + v + (last ? "\n" : ",\n");
-  };
-  add("mode", q("loader"));
-  add("cpu_model", q(r.machine.cpu_model));
-  add("hardware_threads", std::to_string(r.machine.hardware_threads));
-  add("load_average_1m", n(r.machine.load_average_1m));
-  add("config_hash", q(config_hash));
-  add("workers", std::to_string(r.workers));
-  add("train_augmentation", r.train ? "true" : "false");
-  add("photometric", r.photometric ? "true" : "false");
-  add("gt", r.gt ? "true" : "false");
-  add("gt_points", r.gt_points ? "true" : "false");
-  add("pinned", r.pinned ? "true" : "false");
-  add("single_threaded_workers", r.single_threaded_workers ? "true" : "false");
-  add("malloc_tuning", malloc_tuning().active ? "true" : "false");  // SW_MALLOC_TUNING=default: glibc's own
-  add("peak_rss_mb", n(r.peak_rss_mb));
-  add("images_per_sample", std::to_string(r.images_per_sample));
-  add("source_image", q(std::to_string(r.src_w) + "x" + std::to_string(r.src_h)));
-  add("dataset_samples", std::to_string(r.dataset_samples));
-  add("samples_without_all_images", std::to_string(r.skipped_missing_images));
-  add("timed_samples", std::to_string(r.samples));
-  add("seconds", n(r.seconds));
-  add("cpu_seconds", n(r.cpu_seconds));
-  add("samples_per_second", n(r.samples_per_second));
-  add("samples_per_cpu_second", n(r.samples_per_cpu_second));
+  json::Writer w;
+  w.begin_object();
+  auto add = [&w](const char* k, const auto& v) { w.member(k, v); };
+  auto n = [&w](const char* k, double v) { w.key(k).number(v); };
+  add("mode", "loader");
+  add("cpu_model", r.machine.cpu_model);
+  add("hardware_threads", r.machine.hardware_threads);
+  n("load_average_1m", r.machine.load_average_1m);
+  add("config_hash", config_hash);
+  add("workers", r.workers);
+  add("train_augmentation", bool(r.train));
+  add("photometric", bool(r.photometric));
+  add("gt", bool(r.gt));
+  add("gt_points", bool(r.gt_points));
+  add("pinned", bool(r.pinned));
+  add("single_threaded_workers", bool(r.single_threaded_workers));
+  add("malloc_tuning", bool(malloc_tuning().active));  // SW_MALLOC_TUNING=default: glibc's own
+  n("peak_rss_mb", r.peak_rss_mb);
+  add("images_per_sample", r.images_per_sample);
+  add("source_image", std::to_string(r.src_w) + "x" + std::to_string(r.src_h));
+  add("dataset_samples", r.dataset_samples);
+  add("samples_without_all_images", r.skipped_missing_images);
+  add("timed_samples", r.samples);
+  n("seconds", r.seconds);
+  n("cpu_seconds", r.cpu_seconds);
+  n("samples_per_second", r.samples_per_second);
+  n("samples_per_cpu_second", r.samples_per_cpu_second);
   if (r.photometric) {
-    add("photometric_ms_per_image_scalar_reference", n(r.photometric_ms_reference));
-    add("photometric_ms_per_image", n(r.photometric_ms));
+    n("photometric_ms_per_image_scalar_reference", r.photometric_ms_reference);
+    n("photometric_ms_per_image", r.photometric_ms);
   }
-  add("vector_resize", r.vector_resize ? "true" : "false");
-  add("decode_resize_ms_per_image_scalar", n(r.resize_ms_scalar));
-  add("decode_resize_ms_per_image_vector", n(r.resize_ms_vector));
+  add("vector_resize", bool(r.vector_resize));
+  n("decode_resize_ms_per_image_scalar", r.resize_ms_scalar);
+  n("decode_resize_ms_per_image_vector", r.resize_ms_vector);
   if (r.gt) {
-    add("reference_gt_points", r.reference_gt ? "true" : "false");
-    add("gt_points_ms_per_sample_reference", n(r.gt_points_ms_reference));
-    add("gt_points_ms_per_sample", n(r.gt_points_ms));
-    add("occ_read_ms_per_sample", n(r.occ_read_ms));
+    add("reference_gt_points", bool(r.reference_gt));
+    n("gt_points_ms_per_sample_reference", r.gt_points_ms_reference);
+    n("gt_points_ms_per_sample", r.gt_points_ms);
+    n("occ_read_ms_per_sample", r.occ_read_ms);
   }
-  add("extrapolated_cores", std::to_string(r.extrapolate_cores));
-  add("extrapolated_samples_per_second", n(r.extrapolated_samples_per_second), true);
-  return o + "}";
+  add("extrapolated_cores", r.extrapolate_cores);
+  n("extrapolated_samples_per_second", r.extrapolated_samples_per_second);
+  return w.end_object().str();
 }
 
 }  // namespace sw

@@ -24,7 +24,7 @@ struct LoaderBenchOptions {
   uint64_t seed = 17;
   int extrapolate_cores = 16;
   bool single_threaded_workers = true;  ///< LoaderOptions::single_threaded_workers (false: each worker may open OpenMP teams)
-  bool scalar_resize = false;  ///< run the whole loader on the scalar resize passes (set_vector_resize_enabled(false))
+  bool scalar_resize = false;  ///< run the whole loader on the scalar resize passes (ImageAug::vector_passes off)
   bool reference_gt = false;   ///< the workers build the GT point sets with the tensor implementation (sw::reference)
 };
 

@@ -20,7 +20,8 @@
 #include "core/torch_compat.h"
 #include "eval/voxelize.h"
 #include "models/sparse_world.h"
-#include "ops/cuda_ops.h"
+#include "io/json_writer.h"
+#include "ops/op_backend.h"
 #include "models/tass.h"
 
 #ifdef SW_WITH_CUDA
@@ -82,10 +83,13 @@ class InferVariantRun {
  public:
   InferVariantRun(const Variant& var, const ModelConfig& mc, int64_t h, int64_t w, const InferInputs& in,
                   const ModelBenchOptions& o, const torch::Device& dev)
-      : var_(var), in_(in), o_(o), dev_(dev), model_(nullptr) {
+      : var_(var), in_(in), o_(o), dev_(dev), model_(nullptr), vox_(in.vox) {
     ModelConfig m = mc;
     m.backbone.channels_last = var.channels_last;
     model_ = SparseWorld(m, h, w);
+    const ops::OpBackend backend = var.kernels ? ops::OpBackend::kAuto : ops::OpBackend::kReference;
+    model_->set_op_backend(backend);
+    vox_.backend = backend;
     model_->to(dev);
     model_->eval();
     if (var.channels_last) conv_weights_channels_last(*model_);
@@ -111,6 +115,7 @@ class InferVariantRun {
   const ModelBenchOptions& o_;
   const torch::Device dev_;
   SparseWorld model_;
+  VoxelizeOptions vox_;  ///< in.vox with this variant's backend
   // the frame cache: per level, (B*V, D, H_l, W_l) maps of the T-1 previous frames (newest first)
   std::deque<std::vector<torch::Tensor>> cache_;
 };
@@ -150,9 +155,9 @@ std::vector<torch::Tensor> InferVariantRun::outputs(const SparseWorldOutput& out
   std::vector<torch::Tensor> res;
   for (int64_t b = 0; b < o_.batch && o_.with_voxelize; ++b) {
     res.push_back(voxelize_occupancy(out.layer_logits.back()[b].index_select(0, in_.current_rows),
-                                     out.layer_points.back()[b].index_select(0, in_.current_rows), in_.vox));
+                                     out.layer_points.back()[b].index_select(0, in_.current_rows), vox_));
     for (int64_t k = 1; k <= in_.F; ++k)
-      res.push_back(voxelize_occupancy(out.forecasts[k - 1].logits[b], out.forecasts[k - 1].points[b], in_.vox));
+      res.push_back(voxelize_occupancy(out.forecasts[k - 1].logits[b], out.forecasts[k - 1].points[b], vox_));
   }
   res.push_back(torch::cumsum(out.traj, 1));
   return res;
@@ -246,7 +251,7 @@ InferInputs infer_inputs(const Config& cfg, const ModelBenchOptions& o, const to
   in.images = host.images.to(dev);
   in.ego2img = host.ego2img.to(dev);
   in.ego_state = host.ego_state.to(dev);
-  in.stamps = stamps_tensor(TemporalScheduler("manual", mc.stamp_capacities()).assign(), dev);
+  in.stamps = stamps_tensor(TemporalScheduler(SchedulingMode::kManual, mc.stamp_capacities()).assign(), dev);
   in.current_rows = torch::nonzero(in.stamps == 0).reshape({-1});
   in.stamp_rows = StampRows::make(in.stamps, in.F, dev);
   in.vox = VoxelizeOptions::from_config(mc.pc_range, mc.voxel_size, cfg.eval);
@@ -267,7 +272,6 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
   const InferInputs in = infer_inputs(cfg_in, o, dev);
   for (const Variant& var : variants) {
     set_cpu_caching_enabled(var.caching);
-    ops::set_cuda_kernels_enabled(var.kernels);
     InferVariantRun run(var, cfg_in.model, cfg_in.data.input_size[0], cfg_in.data.input_size[1], in, o, dev);
     torch::NoGradGuard ng;
     reset_peak(dev);
@@ -277,7 +281,7 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     ModelBenchRow r;
     r.name = var.name;
     r.precision = var.bf16 && dev.is_cuda() ? "bf16" : "fp32";
-    r.cuda_kernels = var.kernels && dev.is_cuda() && ops::cuda_ops_available();
+    r.cuda_kernels = var.kernels && ops::use_cuda_kernel(ops::OpBackend::kAuto, dev);
     r.channels_last = var.channels_last;
     r.streaming = var.streaming;
     r.caching_cpu_allocator = var.caching;
@@ -288,34 +292,35 @@ ModelBenchReport run_infer_bench(const Config& cfg_in, const ModelBenchOptions& 
     profile_variant(step, o, dev, r);
     rep.rows.push_back(r);
   }
-  ops::set_cuda_kernels_enabled(true);
   set_cpu_caching_enabled(true);
   return rep;
 }
 
 std::string ModelBenchReport::json() const {
-  std::ostringstream os;
-  os << std::setprecision(6);
-  os << "{\"mode\": \"" << mode << "\", \"device\": \"" << device_name << "\", \"torch\": \"" << torch_version
-     << "\", \"cuda\": \"" << cuda_version << "\", \"config_hash\": \"" << config_hash << "\", \"batch\": " << batch
-     << ", \"images_per_sample\": " << images_per_sample << ", \"queries\": " << queries
-     << ", \"card_bf16_tflops\": " << card_bf16_tflops << ", \"card_copy_gbps\": " << card_copy_gbps << ", \"host_gt_ms\": " << host_gt_ms << ", \"param_tensors\": " << param_tensors << ", \"param_elements\": " << param_elements << ", \"rows\": [";
-  for (size_t i = 0; i < rows.size(); ++i) {
-    const auto& r = rows[i];
-    os << (i ? ", " : "") << "{\"name\": \"" << r.name << "\", \"phase\": \"" << r.phase
-       << "\", \"precision\": \"" << r.precision
-       << "\", \"cuda_kernels\": " << (r.cuda_kernels ? "true" : "false")
-       << ", \"channels_last\": " << (r.channels_last ? "true" : "false")
-       << ", \"streaming\": " << (r.streaming ? "true" : "false")
-       << ", \"caching_cpu_allocator\": " << (r.caching_cpu_allocator ? "true" : "false") << ", \"mean_ms\": " << r.mean_ms
-       << ", \"p50_ms\": " << r.p50_ms << ", \"p90_ms\": " << r.p90_ms << ", \"fps\": " << r.fps
-       << ", \"cuda_graph\": " << (r.graph ? "true" : "false") << ", \"optimizer\": \"" << r.optimizer
-       << "\", \"peak_mem_mb\": " << r.peak_mem_mb
-       << ", \"profile_busy_ms\": " << r.profile_busy_ms << ", \"profile_wall_ms\": " << r.profile_wall_ms
-       << ", \"note\": \"" << r.note << "\"}";
+  json::Writer w;
+  auto n = [&w](const char* k, double v) { w.key(k).number(v, 6); };
+  w.begin_object(json::Writer::Layout::kInline).member("mode", mode).member("device", device_name);
+  w.member("torch", torch_version).member("cuda", cuda_version).member("config_hash", config_hash);
+  w.member("batch", batch).member("images_per_sample", images_per_sample).member("queries", queries);
+  n("card_bf16_tflops", card_bf16_tflops);
+  n("card_copy_gbps", card_copy_gbps);
+  n("host_gt_ms", host_gt_ms);
+  w.member("param_tensors", param_tensors).member("param_elements", param_elements).key("rows").begin_array();
+  for (const auto& r : rows) {
+    w.begin_object().member("name", r.name).member("phase", r.phase).member("precision", r.precision);
+    w.member("cuda_kernels", r.cuda_kernels).member("channels_last", r.channels_last).member("streaming", r.streaming);
+    w.member("caching_cpu_allocator", r.caching_cpu_allocator);
+    n("mean_ms", r.mean_ms);
+    n("p50_ms", r.p50_ms);
+    n("p90_ms", r.p90_ms);
+    n("fps", r.fps);
+    w.member("cuda_graph", r.graph).member("optimizer", r.optimizer);
+    n("peak_mem_mb", r.peak_mem_mb);
+    n("profile_busy_ms", r.profile_busy_ms);
+    n("profile_wall_ms", r.profile_wall_ms);
+    w.member("note", r.note).end_object();
   }
-  os << "]}";
-  return os.str();
+  return w.end_array().end_object().str();
 }
 
 std::string ModelBenchReport::table() const {

@@ -11,9 +11,9 @@
 #include "core/strings.h"
 #include "core/torch_compat.h"
 #include "data/sample.h"
-#include "losses/nearest_neighbor.h"
 #include "models/sparse_world.h"
-#include "ops/cuda_ops.h"
+#include "ops/nearest_neighbor.h"
+#include "ops/op_backend.h"
 #include "bench/bench_common.h"
 #include "bench/model_bench.h"
 #include "train/multi_tensor_adamw.h"
@@ -147,21 +147,22 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       SW_CHECK(phase_name == "finetune" || cfg.train.finetune_epoch > 0,
                "bench: train.finetune_epoch=0 has no pretraining phase; use --phase finetune");
       const TrainPhase phase = train_phase(epoch, cfg.train.finetune_epoch, epochs, F, mc.extra_plan_step, mc.num_layers);
+      const ops::OpBackend backend = var.kernels ? ops::OpBackend::kAuto : ops::OpBackend::kReference;
       PointSetLossOptions loss_opts = default_loss_opts;
+      loss_opts.nn.backend(backend).grid(!var.brute_nn);
       if (!dev.is_cuda() && var.cpu_nn)
-        loss_opts.matcher = [nn = var.cpu_nn, chunk = loss_opts.nn_chunk](const torch::Tensor& q,
-                                                                          const torch::Tensor& r) {
+        loss_opts.matcher = [nn = var.cpu_nn, chunk = loss_opts.nn.chunk()](const torch::Tensor& q,
+                                                                            const torch::Tensor& r) {
           return nn(q, r, chunk);
         };
       ModelConfig m = mc;
       m.backbone.channels_last = var.channels_last;
       set_cpu_caching_enabled(var.caching);
-      ops::set_cuda_kernels_enabled(var.kernels);
-      ops::set_cuda_nn_grid_enabled(!var.brute_nn);
       reset_peak(dev);
       torch::manual_seed(static_cast<uint64_t>(cfg.seed));
       SparseWorld model(m, cfg.data.input_size[0], cfg.data.input_size[1]);
       model->to(dev);
+      model->set_op_backend(backend);
       if (var.channels_last) conv_weights_channels_last(*model);
       model->train();
       std::vector<torch::Tensor> params;
@@ -210,7 +211,7 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       r.name = var.name + " " + phase_name;
       r.phase = phase_name;
       r.precision = var.bf16 && dev.is_cuda() ? "bf16" : "fp32";
-      r.cuda_kernels = var.kernels && dev.is_cuda() && ops::cuda_ops_available();
+      r.cuda_kernels = var.kernels && ops::use_cuda_kernel(ops::OpBackend::kAuto, dev);
       r.channels_last = var.channels_last;
       r.caching_cpu_allocator = var.caching;
       r.optimizer = optimizer.multi_tensor() ? "multi-tensor" : "per-tensor";
@@ -223,8 +224,6 @@ ModelBenchReport run_train_bench(const Config& cfg, const ModelBenchOptions& o) 
       rep.rows.push_back(r);
     }
   }
-  ops::set_cuda_kernels_enabled(true);
-  ops::set_cuda_nn_grid_enabled(true);
   set_cpu_caching_enabled(true);
   return rep;
 }

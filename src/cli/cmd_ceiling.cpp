@@ -15,6 +15,7 @@
 #include "eval/ceiling.h"
 #include "eval/occ_metrics.h"
 #include "eval/voxelize.h"
+#include "io/json_writer.h"
 
 namespace {
 
@@ -32,7 +33,6 @@ std::string pct(double fraction) {
   return os.str();
 }
 
-std::string json_pct(double fraction) { return std::isfinite(fraction) ? pct(fraction) : "null"; }
 
 int run(const CeilingArgs& a) {
   const sw::Config cfg = sw::load_config(a.cfg.paths, a.cfg.overrides);
@@ -95,25 +95,29 @@ int run(const CeilingArgs& a) {
   std::cout << md.str();
 
   if (!a.json_out.empty()) {
-    std::ostringstream js;
-    js << "{\n  \"units\": \"percent\",\n  \"split\": \"" << split << "\",\n  \"num_samples\": " << n
-       << ",\n  \"points_per_query\": " << R << ",\n  \"horizons\": [";
+    sw::json::Writer w;
+    auto pct_value = [&w](double fraction) -> sw::json::Writer& {
+      return std::isfinite(fraction) ? w.raw(pct(fraction)) : w.null();
+    };
+    w.begin_object().member("units", "percent").member("split", split).member("num_samples", n);
+    w.member("points_per_query", R).key("horizons").begin_array(sw::json::Writer::Layout::kBlock);
     for (size_t h = 0; h < cfg.eval.horizons.size(); ++h) {
       const int64_t off = cfg.eval.horizons[h];
-      js << (h ? "," : "") << "\n    {\"horizon\": \"" << sw::horizon_key(off) << "\", \"queries\": " << queries[h]
-         << ", \"gt_occupied_mean\": " << occupied[h] << ", \"placed_mean\": " << placed[h];
+      w.begin_object(sw::json::Writer::Layout::kInline).member("horizon", sw::horizon_key(off));
+      w.member("queries", queries[h]).key("gt_occupied_mean").number(occupied[h], 6).key("placed_mean").number(placed[h], 6);
       for (size_t p = 0; p < placements.size(); ++p) {
         const auto& c = ev[p].at(off);
-        js << ", \"" << sw::ceiling_placement_name(placements[p]) << "\": {\"iou\": " << json_pct(c.geometric_iou())
-           << ", \"miou\": " << json_pct(c.miou()) << ", \"per_class_iou\": [";
+        w.key(sw::ceiling_placement_name(placements[p])).begin_object().key("iou");
+        pct_value(c.geometric_iou()).key("miou");
+        pct_value(c.miou()).key("per_class_iou").begin_array();
         const auto pc = c.per_class_iou();
-        for (int64_t k = 0; k + 1 < sw::occ::kNumLabels; ++k) js << (k ? ", " : "") << json_pct(pc[k]);
-        js << "]}";
+        for (int64_t k = 0; k + 1 < sw::occ::kNumLabels; ++k) pct_value(pc[k]);
+        w.end_array().end_object();
       }
-      js << "}";
+      w.end_object();
     }
-    js << "\n  ]\n}\n";
-    sw::cli::write_text_file(a.json_out, js.str());
+    w.end_array().end_object();
+    sw::cli::write_text_file(a.json_out, w.str());
   }
   return 0;
 }

@@ -14,66 +14,52 @@
 #include "data/occ_gt.h"
 #include "data/table_version.h"
 #include "data/temporal.h"
+#include "io/json.h"
+#include "io/json_writer.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string q(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof(b), "\\u%04x", c);
-          o += b;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
-}
+std::string q(const std::string& s) { return sw::json::quote(s); }
 std::string num(double v) { return std::isfinite(v) ? sw::format_double(v) : "null"; }
 template <class M>
 std::string mat(const M& m) {
-  std::string o = "[";
+  sw::json::Writer w;
+  w.begin_array();
   for (int r = 0; r < m.rows(); ++r) {
-    o += r ? ", [" : "[";
-    for (int c = 0; c < m.cols(); ++c) o += (c ? ", " : "") + num(m(r, c));
-    o += "]";
+    w.begin_array();
+    for (int c = 0; c < m.cols(); ++c) w.number(m(r, c));
+    w.end_array();
   }
-  return o + "]";
+  return w.end_array().str();
 }
 std::string strs(const std::vector<std::string>& v) {
-  std::string o = "[";
-  for (size_t i = 0; i < v.size(); ++i) o += (i ? ", " : "") + q(v[i]);
-  return o + "]";
+  sw::json::Writer w;
+  w.begin_array();
+  for (const auto& x : v) w.value(x);
+  return w.end_array().str();
 }
 
-/// Pretty object writer: one "key": value per line.
+/// An object whose values are JSON texts already written (numbers, the arrays above, nested objects): one
+/// "key": value per line (str) or all on one line (inline_str).
 struct Obj {
   std::vector<std::pair<std::string, std::string>> f;
   Obj& add(const std::string& k, const std::string& raw) {
     f.emplace_back(k, raw);
     return *this;
   }
-  std::string str(int indent = 0) const {
-    std::string pad(static_cast<size_t>(indent + 2), ' ');
-    std::string o = "{\n";
-    for (size_t i = 0; i < f.size(); ++i)
-      o += pad + q(f[i].first) + ": " + f[i].second + (i + 1 < f.size() ? ",\n" : "\n");
-    return o + std::string(static_cast<size_t>(indent), ' ') + "}";
-  }
-  std::string inline_str() const {
-    std::string o = "{";
-    for (size_t i = 0; i < f.size(); ++i) o += (i ? ", " : "") + q(f[i].first) + ": " + f[i].second;
-    return o + "}";
+  std::string str() const { return text(sw::json::Writer::Layout::kBlock); }
+  std::string inline_str() const { return text(sw::json::Writer::Layout::kInline); }
+
+ private:
+  std::string text(sw::json::Writer::Layout layout) const {
+    sw::json::Writer w;
+    w.begin_object(layout);
+    for (const auto& [k, raw] : f) w.key(k).raw(raw);
+    std::string out = w.end_object().str();
+    if (!out.empty() && out.back() == '\n') out.pop_back();  // the caller ends the line
+    return out;
   }
 };
 

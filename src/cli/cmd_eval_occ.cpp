@@ -79,7 +79,7 @@ int64_t horizon_of_folder(const std::string& pred_dir) {
   return fs::path(parent.root) == p.parent_path() ? name[0] - '0' : -1;
 }
 
-int score_horizons(const EvalOccArgs& a, const sw::Config& cfg, const std::string& mask,
+int score_horizons(const EvalOccArgs& a, const sw::Config& cfg, sw::VisibilityMask mask,
                    const sw::OccHorizonFolders& layout, const std::vector<int64_t>& only = {}) {
   const std::vector<int64_t> offsets = only.empty() ? pick_offsets(a, cfg, layout) : only;
   // the nuScenes + Occ3D layout keeps gts/ inside the dataroot
@@ -129,7 +129,7 @@ sw::cli::Register reg{
        app.add_option("--csv", a->csv_out, "write the table as CSV to this file");
        app.add_option("--mask", a->mask, "visibility mask: none (paper), camera (standard Occ3D) or lidar; default: "
                                          "eval.mask of the config (none)")
-           ->check(CLI::IsMember({"none", "camera", "lidar"}));
+           ->check(CLI::IsMember(sw::choice_names<sw::VisibilityMask>()));
        app.add_option("--horizons", a->horizons,
                       "per-horizon folders: the key-frame offsets to score (e.g. 0 2 4 6), or 'all'; default: "
                       "eval.horizons of the config (0 2 4 6 = 0/1/2/3 s)")
@@ -144,7 +144,8 @@ sw::cli::Register reg{
        a->cfg.add_to(app, /*required=*/false);
        return [a]() {
          const sw::Config cfg = sw::load_config(a->cfg.paths, a->cfg.overrides);
-         const std::string mask = a->mask.empty() ? cfg.eval.mask : a->mask;
+         const sw::VisibilityMask mask =
+             a->mask.empty() ? cfg.eval.mask : sw::parse_choice<sw::VisibilityMask>(a->mask, "--mask");
          if (!has_npz(a->pred_dir)) {
            const sw::OccHorizonFolders layout = sw::find_horizon_folders(a->pred_dir);
            if (!layout.offsets.empty()) return score_horizons(*a, cfg, mask, layout);

@@ -16,6 +16,7 @@
 #include "models/reference_names.h"
 #include "models/sparse_world.h"
 #include "io/checkpoint_file.h"
+#include "io/json_writer.h"
 #include "train/sparse_world_loss.h"
 #include "models/tass.h"
 
@@ -134,25 +135,21 @@ int run(const LossArgs& a) {
   std::cout << "\nTASS statistics added by the step: " << added.sum().item<int64_t>() << " matches\n";
 
   if (!a.json_out.empty()) {
-    std::ostringstream js;
-    js << "{\n  \"epoch\": " << a.epoch << ",\n  \"phase\": \"" << (phase.pretrain ? "pretrain" : "finetune")
-       << "\",\n  \"forecast_steps\": " << phase.forecast_steps << ",\n  \"batch_size\": " << B << ",\n  \"terms\": {";
-    bool first = true;
-    for (const auto& [k, v] : terms) {
-      js << (first ? "" : ",") << "\n    \"" << k << "\": " << num(v);
-      first = false;
-    }
-    js << "\n  },\n  \"total\": " << num(total) << ",\n  \"stamps\": [";
-    for (size_t i = 0; i < stamps_vec.size(); ++i) js << (i ? ", " : "") << stamps_vec[i];
-    js << "],\n  \"tass_counts_added\": [";
+    sw::json::Writer w;
+    w.begin_object().member("epoch", a.epoch).member("phase", phase.pretrain ? "pretrain" : "finetune");
+    w.member("forecast_steps", phase.forecast_steps).member("batch_size", B).key("terms").begin_object();
+    for (const auto& [k, v] : terms) w.key(k).number(v, 9);
+    w.end_object().key("total").number(total, 9).key("stamps").begin_array();
+    for (const int64_t st : stamps_vec) w.value(st);
+    w.end_array().key("tass_counts_added").begin_array();
     const auto ad = added.to(torch::kLong).contiguous();
     for (int64_t q = 0; q < ad.size(0); ++q) {
-      js << (q ? ", " : "") << "[";
-      for (int64_t k = 0; k < ad.size(1); ++k) js << (k ? ", " : "") << ad[q][k].item<int64_t>();
-      js << "]";
+      w.begin_array();
+      for (int64_t k = 0; k < ad.size(1); ++k) w.value(ad[q][k].item<int64_t>());
+      w.end_array();
     }
-    js << "]\n}\n";
-    sw::cli::write_text_file(a.json_out, js.str());
+    w.end_array().end_object();
+    sw::cli::write_text_file(a.json_out, w.str());
   }
   return 0;
 }

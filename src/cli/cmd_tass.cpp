@@ -43,7 +43,7 @@ sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (docs/model
                            const torch::Tensor m =
                                r.has("meta/tass_counts") ? r.tensor("meta/tass_counts") : r.tensor("model/num_stamps_all");
                            std::vector<int64_t> capacities;
-                           std::string mode = "tass";
+                           sw::SchedulingMode mode = sw::SchedulingMode::kTass;
                            if (r.has("meta/config_yaml")) {
                              const sw::Config c = sw::config_from_yaml_text(r.text("meta/config_yaml"), *ckpt + ":meta/config_yaml");
                              capacities = c.model.stamp_capacities();

@@ -3,13 +3,16 @@
 #include <string>
 #include <vector>
 
-#include "core/config_schema.h"
 #include "config/mult_rules.h"
+#include "config/train_modes.h"
+#include "core/config_schema.h"
+#include "losses/loss_options.h"
+#include "models/tass.h"
 
 namespace sw {
 
 struct LossConfig {
-  std::string chamfer = "smooth_l1";  ///< smooth_l1 (reference, docs/model.md §6.1) or squared_l2 (paper)
+  PointLoss chamfer = PointLoss::kSmoothL1;  ///< smooth_l1 (reference, docs/model.md §6.1) or squared_l2 (paper)
   double pts_beta = 0.2;
   double pts_weight = 0.5;
   double cls_weight = 2.0;
@@ -22,7 +25,7 @@ struct LossConfig {
   int64_t nn_chunk = 4096;            ///< rows per chunk in the CPU nearest-neighbour search
 
   template <class V> void visit(V& v) {
-    v.choice("chamfer", chamfer, {"smooth_l1", "squared_l2"}, "[compat] point loss: SmoothL1 (code) or squared L2 (paper)");
+    v.choice("chamfer", chamfer, "[compat] point loss: SmoothL1 (code) or squared L2 (paper)");
     v.field("pts_beta", pts_beta, "SmoothL1 beta (m)", cfg::positive());
     v.field("pts_weight", pts_weight, "point-loss weight per direction", cfg::at_least(0));
     v.field("cls_weight", cls_weight, "focal-loss weight", cfg::at_least(0));
@@ -52,10 +55,10 @@ struct TrainConfig {
   double grad_clip = 5.0;
   std::vector<std::string> lr_mult;      ///< "substring=factor": lr multiplier by parameter name (none in the reference)
   std::vector<std::string> decay_mult;   ///< "substring=factor": weight-decay multiplier by parameter name
-  std::string precision = "fp32";        ///< fp32 or bf16 (autocast, CUDA only)
-  std::string optimizer_impl = "auto";   ///< AdamW + clipping: auto, multi_tensor, per_tensor (multi_tensor_adamw.h)
-  std::string scheduling = "tass";       ///< tass, none ("no temporal difference"), manual ("manually specified")
-  std::string tass_distributed = "allreduce";  ///< allreduce M before assignment, or per_rank (reference)
+  Precision precision = Precision::kFp32;                  ///< fp32 or bf16 (autocast, CUDA only)
+  OptimizerImpl optimizer_impl = OptimizerImpl::kAuto;     ///< AdamW + clipping (train/multi_tensor_adamw.h)
+  SchedulingMode scheduling = SchedulingMode::kTass;       ///< tass, none, manual (models/tass.h)
+  TassReduce tass_distributed = TassReduce::kAllreduce;    ///< allreduce M before assignment, or per_rank
   int64_t max_iters_per_epoch = 0;       ///< 0 = whole epoch
   int64_t log_interval = 10;
   int64_t eval_interval = 0;             ///< epochs between evaluations (+ after the last), 0 = none
@@ -82,13 +85,13 @@ struct TrainConfig {
             "(or, for '^substring', starts with it) trains at lr x factor (longest match wins, as mmcv's "
             "custom_keys; `sparseworld config params` lists the names and factors)");
     v.field("decay_mult", decay_mult, "like lr_mult, for the weight decay");
-    v.choice("precision", precision, {"fp32", "bf16"}, "training precision (bf16 autocast on CUDA)");
-    v.choice("optimizer_impl", optimizer_impl, {"auto", "multi_tensor", "per_tensor"},
+    v.choice("precision", precision, "training precision (bf16 autocast on CUDA)");
+    v.choice("optimizer_impl", optimizer_impl,
              "AdamW step and gradient clipping: one multi-tensor (foreach) launch per parameter list or LibTorch's "
              "loop per tensor; the same update and optimiser state (auto: multi_tensor on CUDA)");
-    v.choice("scheduling", scheduling, {"tass", "none", "manual"},
+    v.choice("scheduling", scheduling,
              "query timestamp scheduling (docs/model.md §7; ablation)");
-    v.choice("tass_distributed", tass_distributed, {"allreduce", "per_rank"}, "TASS statistics across ranks");
+    v.choice("tass_distributed", tass_distributed, "TASS statistics across ranks");
     v.field("max_iters_per_epoch", max_iters_per_epoch, "cap on iterations per epoch (0 = all)", cfg::at_least(0));
     v.field("log_interval", log_interval, "iterations between log lines", cfg::between(1, 1000000));
     v.field("eval_interval", eval_interval,

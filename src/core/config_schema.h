@@ -2,7 +2,7 @@
 //
 //   template <class V> void visit(V& v) {
 //     v.field("num_layers", num_layers, "decoder layers", cfg::between(1, 32));
-//     v.choice("pairing", pairing, {"reference", "paper"}, "level-weight pairing (docs/model.md §4.2 step 6)");
+//     v.choice("pairing", pairing, "level-weight pairing (docs/model.md §4.2 step 6)");  // an enum (core/choice.h)
 //     v.section("decoder", decoder, "Range-Adaptive Perception decoder");
 //   }
 //
@@ -21,6 +21,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "core/choice.h"
 #include "core/error.h"
 #include "core/strings.h"
 
@@ -116,18 +117,20 @@ class Decoder {
     }
   }
 
-  void choice(const char* key, std::string& value, const std::vector<std::string>& choices, const char* help) {
+  /// A mode key: decoded into the enum E by its table of names (core/choice.h).
+  template <class E>
+  void choice(const char* key, E& value, const char* help) {
     known_.emplace_back(key);
     const YAML::Node n = lookup(key);
     if (!n) return;
     try {
       std::string tmp;
       decode(n, tmp, full(key));
-      for (const auto& c : choices)
-        if (c == tmp) {
-          value = tmp;
-          return;
-        }
+      if (const auto v = choice_value<E>(tmp)) {
+        value = *v;
+        return;
+      }
+      const std::vector<std::string> choices = choice_names<E>();
       std::string hint = closest_match(tmp, choices);
       fail(full(key), "'" + tmp + "' is not one of {" + join(choices, ", ") + "}" +
                           (hint.empty() ? "" : "; did you mean '" + hint + "'?"));
@@ -241,8 +244,9 @@ class Encoder {
   void field(const char* key, const T& value, const char* help, Bounds = {}) {
     node_[key] = YAML::Load(value_text(value));
   }
-  void choice(const char* key, const std::string& value, const std::vector<std::string>&, const char*) {
-    node_[key] = value;
+  template <class E>
+  void choice(const char* key, const E& value, const char*) {
+    node_[key] = choice_name(value);
   }
   template <class S>
   void section(const char* key, S& sub, const char* help) {
@@ -269,8 +273,9 @@ class Documenter {
   void field(const char* key, const T& value, const char* help, Bounds b = {}) {
     out_.push_back({full(key), type_name<T>(), value_text(value), help, b.any() ? bounds_text(b) : std::string()});
   }
-  void choice(const char* key, const std::string& value, const std::vector<std::string>& choices, const char* help) {
-    out_.push_back({full(key), "choice", value, help, "{" + join(choices, ", ") + "}"});
+  template <class E>
+  void choice(const char* key, const E& value, const char* help) {
+    out_.push_back({full(key), "choice", choice_name(value), help, "{" + join(choice_names<E>(), ", ") + "}"});
   }
   template <class S>
   void section(const char* key, S& sub, const char* help) {

@@ -7,6 +7,22 @@
 
 namespace sw {
 
+/// data.ego_state: the 21-D ego-state vector computed from the ego poses, or read from a table of 21 floats per
+/// sample token (docs/data-eval.md §1.2).
+enum class EgoStateSource { kComputed, kTable };
+/// data.on_corrupt_image: a sample whose image does not decode is skipped in training (logged, counted) or stops
+/// the run.
+enum class CorruptImagePolicy { kSkip, kFail };
+
+template <>
+struct ChoiceNames<EgoStateSource> {
+  static constexpr Named<EgoStateSource> list[] = {{EgoStateSource::kComputed, "computed"}, {EgoStateSource::kTable, "table"}};
+};
+template <>
+struct ChoiceNames<CorruptImagePolicy> {
+  static constexpr Named<CorruptImagePolicy> list[] = {{CorruptImagePolicy::kSkip, "skip"}, {CorruptImagePolicy::kFail, "fail"}};
+};
+
 struct AugmentConfig {
   std::vector<double> resize_lim = {0.38, 0.55};  ///< training scale r ~ U(lo, hi) (docs/data-eval.md §3.2)
   bool rand_flip = true;                          ///< horizontal flip with p = 0.5 in training
@@ -51,12 +67,12 @@ struct DataConfig {
   std::vector<int64_t> source_size = {900, 1600};  ///< nominal source image size (H, W) (docs/data-eval.md §3.2)
   std::vector<int64_t> input_size = {256, 704};    ///< network input (H, W)
   AugmentConfig augment;
-  std::string ego_state = "computed";       ///< "computed" from ego poses, or "table" (21 floats per token)
+  EgoStateSource ego_state = EgoStateSource::kComputed;  ///< computed from ego poses, or table (21 floats per token)
   std::string ego_state_table;              ///< file for ego_state = table
   int64_t num_workers = 4;
   int64_t prefetch = 2;                     ///< batches prepared ahead per worker
   bool cache_index = true;                  ///< cache the parsed table index next to the tables
-  std::string on_corrupt_image = "skip";    ///< skip (logged, counted) or fail
+  CorruptImagePolicy on_corrupt_image = CorruptImagePolicy::kSkip;
 
   template <class V> void visit(V& v) {
     v.field("dataroot", dataroot, "nuScenes root (v1.0-*/ tables and samples/)");
@@ -67,17 +83,17 @@ struct DataConfig {
     v.field("source_size", source_size, "nominal source image size [H, W] used by the augmentation", cfg::between(1, 100000));
     v.field("input_size", input_size, "network input size [H, W]", cfg::between(1, 100000));
     v.section("augment", augment, "training-time image augmentation (docs/data-eval.md §3)");
-    v.choice("ego_state", ego_state, {"computed", "table"}, "ego-state vector source (docs/data-eval.md §1.2)");
+    v.choice("ego_state", ego_state, "ego-state vector source (docs/data-eval.md §1.2)");
     v.field("ego_state_table", ego_state_table, "token -> 21 floats table for ego_state = table");
     v.field("num_workers", num_workers, "loader worker threads", cfg::between(0, 256));
     v.field("prefetch", prefetch, "batches prepared ahead per worker", cfg::between(1, 64));
     v.field("cache_index", cache_index, "cache the parsed table index as a binary file");
-    v.choice("on_corrupt_image", on_corrupt_image, {"skip", "fail"}, "a corrupt JPEG in training: skip or fail");
+    v.choice("on_corrupt_image", on_corrupt_image, "a corrupt JPEG in training: skip or fail");
   }
   void validate(const std::string& path) const {
     if (source_size.size() != 2) SW_THROW(ConfigError, "config key '", path, ".source_size': needs [H, W]");
     if (input_size.size() != 2) SW_THROW(ConfigError, "config key '", path, ".input_size': needs [H, W]");
-    if (ego_state == "table" && ego_state_table.empty())
+    if (ego_state == EgoStateSource::kTable && ego_state_table.empty())
       SW_THROW(ConfigError, "config key '", path, ".ego_state_table': required when ego_state is 'table'");
   }
 };

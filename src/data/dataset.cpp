@@ -125,6 +125,7 @@ LoadedSample load_sample(const NuScenesTables& t, int32_t sample, const SampleLo
   s.aug = o.train ? train_augmentation(o.src_h, o.src_w, o.in_h, o.in_w, o.augment.resize_lim[0],
                                        o.augment.resize_lim[1], o.augment.rand_flip, rng)
                   : test_augmentation(o.src_h, o.src_w, o.in_h, o.in_w);
+  s.aug.vector_passes = o.vector_resize;
   const Eigen::Matrix4d ida = s.aug.ida();
   const int64_t N = static_cast<int64_t>(ts.cameras.size());
   s.ego2img = torch::empty({N, 4, 4}, torch::kFloat);
@@ -195,7 +196,7 @@ OccDataset::OccDataset(std::shared_ptr<const NuScenesTables> tables, const DataC
   opts_.in_h = static_cast<int>(cfg.input_size[0]);
   opts_.in_w = static_cast<int>(cfg.input_size[1]);
   opts_.augment = cfg.augment;
-  if (cfg.ego_state == "table") {
+  if (cfg.ego_state == EgoStateSource::kTable) {
     ego_table_ = std::make_shared<EgoStateTable>(EgoStateTable::load(cfg.ego_state_table));
     opts_.ego_state_table = ego_table_.get();
   }

@@ -28,6 +28,7 @@ struct SampleLoadOptions {
   bool train = false;    ///< random augmentation draw instead of the test transform
   int src_h = 900, src_w = 1600, in_h = 256, in_w = 704;
   AugmentConfig augment;
+  bool vector_resize = true;  ///< ImageAug::vector_passes of every image (false: the scalar resize passes)
   const EgoStateTable* ego_state_table = nullptr;  ///< used instead of the computed vector when set
 };
 

@@ -284,13 +284,11 @@ void horizontal_row(const uint8_t* row, uint8_t* orow, const ResizePlan& p, int 
   }
 }
 
-std::atomic<bool> g_vector_resize{true};
-
 #if SW_RESIZE_X86
-// the AVX2 horizontal pass: enabled (set_vector_resize_enabled) and supported by this CPU
-bool use_avx2_resize() {
+// the AVX2 horizontal pass: supported by this CPU
+bool cpu_has_avx2() {
   static const bool has = __builtin_cpu_supports("avx2");
-  return has && g_vector_resize.load(std::memory_order_relaxed);
+  return has;
 }
 
 // Pairs of taps per kept output column: column xx - ox0 owns pairs_of(p) blocks of 8 int32
@@ -395,7 +393,7 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
     const int nrow = p.sr1 - p.sr0;
     tmp.resize(static_cast<size_t>(nrow) * ncol * 3);
 #if SW_RESIZE_X86
-    if (use_avx2_resize()) {
+    if (aug.vector_passes && cpu_has_avx2()) {
       const uint8_t* buf_end = rows.data.data() + rows.data.size();
       const std::vector<int32_t> kp = pair_coefficients(p);
       auto src_row = [&](int r) { return rows.data.data() + static_cast<size_t>(r + p.sr0 - row_offset) * W * 3; };
@@ -432,7 +430,7 @@ ImageU8 resize_crop_plan(const ImageU8& rows, int row_offset, const ResizePlan& 
     const int32_t* k = &p.kv[static_cast<size_t>(yy) * p.ksv];
     std::fill(acc.begin(), acc.end(), 1 << (kPrecisionBits - 1));
     int32_t* a = acc.data();
-    const bool vec = g_vector_resize.load(std::memory_order_relaxed);
+    const bool vec = aug.vector_passes;
     for (int y = 0; y < ycnt; ++y) {
       const uint8_t* srow = src + static_cast<size_t>(ymin + y - src_row0) * src_stride;
       vec ? vertical_accumulate(a, srow, k[y], n) : vertical_accumulate_plain(a, srow, k[y], n);
@@ -451,11 +449,9 @@ ImageU8 augment_rows(const ImageU8& rows, int row_offset, int full_h, const Imag
   return resize_crop_plan(rows, row_offset, p, aug);
 }
 
-void set_vector_resize_enabled(bool enabled) { g_vector_resize.store(enabled, std::memory_order_relaxed); }
-
-bool vector_resize_active() {
+bool vector_resize_supported() {
 #if SW_RESIZE_X86
-  return use_avx2_resize();
+  return cpu_has_avx2();
 #else
   return false;
 #endif

@@ -46,6 +46,9 @@ struct ImageAug {
   int crop_x = 0, crop_y = 0;   ///< crop box origin in the resized image; the box is input_w x input_h
   int out_w = 0, out_h = 0;     ///< network input size
   bool flip = false;
+  /// the resize passes' AVX2 code where the CPU has it (byte-identical to the scalar passes, tested); false: the
+  /// scalar passes (`bench --mode loader` times both, `--scalar-resize` runs the whole loader on them)
+  bool vector_passes = true;
   /// 4x4 IDA: [0:2, 0:2] = A, [0:2, 2] = b with A = r I, b = -(crop_x, crop_y); flip: u' = out_w - u.
   Eigen::Matrix4d ida() const;
 };
@@ -83,12 +86,9 @@ ImageU8 apply_augmentation(const ImageU8& img, const ImageAug& aug);
 /// crop's window are skipped (jpeg_skip_scanlines), those below are not decoded, and the Pillow passes run only
 /// on the kept region. Byte-identical to apply_augmentation(decode, aug) (tested); decodes with libjpeg-turbo
 /// (bit-identical to OpenCV, tested). DataError naming `what` / `path` on a corrupt or unreadable file.
-/// The fused path's resize passes use AVX2 where the CPU has it (byte-identical to the scalar passes). Switch for
-/// side-by-side timing (`bench --mode loader` reports both; `--scalar-resize` runs the whole loader on the scalar
-/// passes). Process-wide; not meant to be flipped while loader threads run.
-void set_vector_resize_enabled(bool enabled);
-/// Whether the vector passes run: enabled and supported by this CPU.
-bool vector_resize_active();
+/// The fused path's resize passes use AVX2 where the CPU has it and aug.vector_passes is set.
+/// Whether this CPU runs the vector passes (AVX2).
+bool vector_resize_supported();
 ImageU8 decode_augmented_jpeg(const std::string& bytes, const std::string& what, const ImageAug& aug);
 ImageU8 load_augmented_image(const std::string& path, const ImageAug& aug);
 /// The same resize/crop/flip on already decoded rows: `rows` holds image rows [row_offset, row_offset +

@@ -48,7 +48,7 @@ SceneStreamer::SceneStreamer(SparseWorld& model, const Config& cfg, bool use_cac
   opts_.in_h = static_cast<int>(cfg.data.input_size[0]);
   opts_.in_w = static_cast<int>(cfg.data.input_size[1]);
   opts_.augment = cfg.data.augment;
-  if (cfg.data.ego_state == "table") {
+  if (cfg.data.ego_state == EgoStateSource::kTable) {
     ego_table_ = std::make_shared<EgoStateTable>(EgoStateTable::load(cfg.data.ego_state_table));
     opts_.ego_state_table = ego_table_.get();
   }

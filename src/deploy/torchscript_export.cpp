@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "io/json.h"
+#include "io/json_writer.h"
 #include "core/version.h"
 #include "core/torch_compat.h"
 
@@ -20,23 +20,6 @@ namespace sw {
 namespace {
 
 namespace jit = torch::jit;
-
-std::string json_list(const std::vector<int64_t>& v) {
-  std::ostringstream os;
-  os << "[";
-  for (size_t i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
-  os << "]";
-  return os.str();
-}
-
-std::string json_reals(const std::vector<double>& v) {
-  std::ostringstream os;
-  os.precision(9);
-  os << "[";
-  for (size_t i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
-  os << "]";
-  return os.str();
-}
 
 /// A valid TorchScript class-name atom from a C++ module name ("sw::DecoderLayerImpl" -> "DecoderLayer").
 std::string class_atom(const std::string& cpp_name) {
@@ -103,49 +86,64 @@ torch::Tensor ego2img_ring(int64_t t_frames, int64_t views, int64_t h, int64_t w
 
 std::string input_contract_json(const Config& cfg, const InferenceSettings& s, const ExportOptions& o) {
   const auto& m = cfg.model;
-  const int64_t b = o.batch, tv = m.num_frames * m.num_views, h = cfg.data.input_size[0], w = cfg.data.input_size[1];
+  const int64_t b = o.batch, tv = m.num_frames * m.num_views, h = cfg.data.input_size[0], w_px = cfg.data.input_size[1];
   const int64_t f = m.num_future_frames();
   const auto dims = s.vox.grid_dims();
   std::vector<int64_t> stamps(s.stamps.data_ptr<int64_t>(), s.stamps.data_ptr<int64_t>() + s.stamps.numel());
-  std::ostringstream js;
-  js << "{\n"
-     << "  \"format\": \"sparseworld-torchscript/1\",\n"
-     << "  \"inputs\": [\n"
-     << "    {\"name\": \"images\", \"shape\": " << json_list({b, tv, 3, h, w}) << ", \"dtype\": \"float32\", "
-     << "\"layout\": \"frame-major: index t*V + v, t = 0 current key frame, t = 1.. previous key frames; cameras "
-        "CAM_FRONT, CAM_FRONT_RIGHT, CAM_FRONT_LEFT, CAM_BACK, CAM_BACK_LEFT, CAM_BACK_RIGHT\", "
-     << "\"normalisation\": \"RGB channel order, (x - [123.675, 116.28, 103.53]) / [58.395, 57.12, 57.375] on "
-        "0..255 values, after the test transform: resize by r = max(H / H_src, W / W_src), bottom crop, horizontally "
-        "centred (src/data/image.h)\"},\n"
-     << "    {\"name\": \"ego2img\", \"shape\": " << json_list({b, tv, 4, 4}) << ", \"dtype\": \"float32\", "
-     << "\"meaning\": \"current ego frame (x forward, y left, z up; metres, homogeneous) -> pixels (u*d, v*d, d, 1) of "
-        "the network-input image, i.e. IDA * K4 * inv(ego2global_cam * cam2ego) * ego2global_lidar(current)\"},\n"
-     << "    {\"name\": \"ego_state\", \"shape\": " << json_list({b, m.ego_state_dim}) << ", \"dtype\": \"float32\", "
-     << "\"meaning\": \"[a(3), cmd(3), v(3), x1..x4(12)]: acceleration, one-hot command [RIGHT, LEFT, STRAIGHT], "
-        "velocity, past LiDAR origins; current LiDAR frame, m, s\"}\n"
-     << "  ],\n"
-     << "  \"outputs\": [\n"
-     << "    {\"name\": \"occupancy\", \"shape\": " << json_list({b, f + 1, dims[0], dims[1], dims[2]})
-     << ", \"dtype\": \"uint8\", \"meaning\": \"Occ3D semantic labels 0..16, 17 = free; axes [x, y, z]; index k = 0 "
-        "current frame, k >= 1 forecast of key frame c+k (0.5 s steps) in that frame's own ego frame\"},\n"
-     << "    {\"name\": \"trajectory\", \"shape\": " << json_list({b, f, 2}) << ", \"dtype\": \"float32\", "
-     << "\"meaning\": \"cumulative planned waypoints at +0.5 .. +" << 0.5 * static_cast<double>(f)
-     << " s, current LiDAR frame (x right, y forward), metres\"}\n"
-     << "  ],\n"
-     << "  \"fixed\": {\"batch\": " << b << ", \"num_frames\": " << m.num_frames << ", \"num_views\": " << m.num_views
-     << ", \"input_size\": " << json_list({h, w}) << ", \"forecast_steps\": " << s.forecast_steps
-     << ", \"temporal_mask\": " << (s.temporal_mask && m.temporal_mask ? "true" : "false")
-     << ", \"pc_range\": " << json_reals(std::vector<double>(s.vox.pc_range.begin(), s.vox.pc_range.end()))
-     << ", \"voxel_size\": " << s.vox.voxel_size << ", \"score_thr\": " << json_reals(s.vox.score_thr)
-     << ", \"ctr_dist_thr\": " << s.vox.ctr_dist_thr << ", \"spread_thr\": " << s.vox.spread_thr
-     << ", \"padding\": " << (s.vox.padding ? "true" : "false") << ", \"device\": \"" << o.device.str() << "\"},\n"
-     << "  \"query_stamps\": " << json_list(stamps) << ",\n"
-     << "  \"config_hash\": \"" << config_hash(cfg) << "\",\n"
-     << "  \"checkpoint\": " << json::quote(o.checkpoint) << ",\n"
-     << "  \"libtorch\": \"" << compat::torch_version() << "\",\n"
-     << "  \"sparseworld\": \"" << sw::version() << "\"\n"
-     << "}\n";
-  return js.str();
+  using Layout = json::Writer::Layout;
+  json::Writer w;
+  auto ints = [&w](const std::vector<int64_t>& v) -> json::Writer& {
+    w.begin_array();
+    for (const int64_t x : v) w.value(x);
+    return w.end_array();
+  };
+  auto reals = [&w](const std::vector<double>& v) -> json::Writer& {
+    w.begin_array();
+    for (const double x : v) w.number(x, 9);
+    return w.end_array();
+  };
+  w.begin_object().member("format", "sparseworld-torchscript/1");
+  w.key("inputs").begin_array(Layout::kBlock);
+  w.begin_object(Layout::kInline).member("name", "images").key("shape");
+  ints({b, tv, 3, h, w_px}).member("dtype", "float32");
+  w.member("layout", "frame-major: index t*V + v, t = 0 current key frame, t = 1.. previous key frames; cameras "
+                     "CAM_FRONT, CAM_FRONT_RIGHT, CAM_FRONT_LEFT, CAM_BACK, CAM_BACK_LEFT, CAM_BACK_RIGHT");
+  w.member("normalisation", "RGB channel order, (x - [123.675, 116.28, 103.53]) / [58.395, 57.12, 57.375] on "
+                            "0..255 values, after the test transform: resize by r = max(H / H_src, W / W_src), bottom "
+                            "crop, horizontally centred (src/data/image.h)");
+  w.end_object().begin_object(Layout::kInline).member("name", "ego2img").key("shape");
+  ints({b, tv, 4, 4}).member("dtype", "float32");
+  w.member("meaning", "current ego frame (x forward, y left, z up; metres, homogeneous) -> pixels (u*d, v*d, d, 1) of "
+                      "the network-input image, i.e. IDA * K4 * inv(ego2global_cam * cam2ego) * ego2global_lidar(current)");
+  w.end_object().begin_object(Layout::kInline).member("name", "ego_state").key("shape");
+  ints({b, m.ego_state_dim}).member("dtype", "float32");
+  w.member("meaning", "[a(3), cmd(3), v(3), x1..x4(12)]: acceleration, one-hot command [RIGHT, LEFT, STRAIGHT], "
+                      "velocity, past LiDAR origins; current LiDAR frame, m, s");
+  w.end_object().end_array();
+  w.key("outputs").begin_array(Layout::kBlock);
+  w.begin_object(Layout::kInline).member("name", "occupancy").key("shape");
+  ints({b, f + 1, dims[0], dims[1], dims[2]}).member("dtype", "uint8");
+  w.member("meaning", "Occ3D semantic labels 0..16, 17 = free; axes [x, y, z]; index k = 0 current frame, k >= 1 "
+                      "forecast of key frame c+k (0.5 s steps) in that frame's own ego frame");
+  w.end_object().begin_object(Layout::kInline).member("name", "trajectory").key("shape");
+  ints({b, f, 2}).member("dtype", "float32");
+  std::ostringstream horizon;
+  horizon << 0.5 * static_cast<double>(f);
+  w.member("meaning", "cumulative planned waypoints at +0.5 .. +" + horizon.str() +
+                          " s, current LiDAR frame (x right, y forward), metres");
+  w.end_object().end_array();
+  w.key("fixed").begin_object(Layout::kInline).member("batch", b).member("num_frames", m.num_frames);
+  w.member("num_views", m.num_views).key("input_size");
+  ints({h, w_px}).member("forecast_steps", s.forecast_steps).member("temporal_mask", s.temporal_mask && m.temporal_mask);
+  w.key("pc_range");
+  reals(std::vector<double>(s.vox.pc_range.begin(), s.vox.pc_range.end())).key("voxel_size").number(s.vox.voxel_size, 6);
+  w.key("score_thr");
+  reals(s.vox.score_thr).key("ctr_dist_thr").number(s.vox.ctr_dist_thr, 6).key("spread_thr").number(s.vox.spread_thr, 6);
+  w.member("padding", s.vox.padding).member("device", o.device.str()).end_object();
+  w.key("query_stamps");
+  ints(stamps).member("config_hash", config_hash(cfg)).member("checkpoint", o.checkpoint);
+  w.member("libtorch", compat::torch_version()).member("sparseworld", sw::version());
+  return w.end_object().str();
 }
 
 std::vector<torch::Tensor> example_inputs(const Config& cfg, int64_t batch, uint64_t seed) {

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "core/config_schema.h"
+#include "eval/eval_modes.h"
 
 namespace sw {
 
@@ -13,7 +14,7 @@ struct EvalConfig {
   double ctr_dist_thr = 3.0;      ///< drop points farther than this from their query centroid (m)
   bool padding = true;            ///< morphological closing with restore (docs/model.md §9 step 5)
   double spread_thr = 0.1;        ///< manmade/vegetation spread suppression, normalised units
-  std::string mask = "none";      ///< none (paper), camera or lidar (standard Occ3D)
+  VisibilityMask mask = VisibilityMask::kNone;  ///< none (paper), camera or lidar (standard Occ3D)
   std::vector<int64_t> horizons = {0, 2, 4, 6};  ///< key-frame offsets reported as 0/1/2/3 s
   std::string plan_filter_tokens; ///< optional token list for planning evaluation
 
@@ -23,7 +24,7 @@ struct EvalConfig {
     v.field("padding", padding, "morphological closing with restore (docs/model.md §9 step 5)");
     v.field("spread_thr", spread_thr, "spread suppression radius in normalised units (docs/model.md §9 step 2)",
             cfg::positive());
-    v.choice("mask", mask, {"none", "camera", "lidar"}, "visibility mask used in occupancy metrics");
+    v.choice("mask", mask, "visibility mask used in occupancy metrics");
     v.field("horizons", horizons, "key-frame offsets evaluated (0 = current)", cfg::between(0, 6));
     v.field("plan_filter_tokens", plan_filter_tokens, "token list file restricting planning evaluation");
   }

@@ -170,10 +170,10 @@ std::string plan_protocol(const PlanningResult& r, const ReportInfo& info) {
 std::string pct2(double fraction) { return fmt(fraction, 100); }
 std::string fixed2(double value) { return fmt(value, 1); }
 
-std::string occ_protocol(const std::string& mask) {
-  const std::string m = mask == "camera"  ? "camera visibility mask"
-                        : mask == "lidar" ? "lidar visibility mask"
-                                          : "no visibility mask";
+std::string occ_protocol(VisibilityMask mask) {
+  const std::string m = mask == VisibilityMask::kCamera  ? "camera visibility mask"
+                        : mask == VisibilityMask::kLidar ? "lidar visibility mask"
+                                                         : "no visibility mask";
   return "Occ3D-nuScenes, " + m + ", 17-class mIoU (free excluded, NaN classes dropped), dataset-level confusion";
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "eval/eval_modes.h"
 #include "eval/occ_metrics.h"
 
 namespace sw {
@@ -19,8 +20,8 @@ struct ReportInfo {
   std::string checkpoint;   ///< checkpoint path or name
 };
 
-/// Protocol line for the occupancy metrics with mask "none", "camera" or "lidar".
-std::string occ_protocol(const std::string& mask);
+/// Protocol line for the occupancy metrics under a visibility mask.
+std::string occ_protocol(VisibilityMask mask);
 
 /// A trivial baseline scored on the same samples and horizons as the model, shown next to its mIoU / IoU.
 struct OccBaseline {

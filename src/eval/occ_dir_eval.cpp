@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/strings.h"
+#include "io/json_writer.h"
 #include "io/npz.h"
 #include "eval/metric_tables.h"
 
@@ -93,15 +94,10 @@ torch::Tensor to_tensor(const std::vector<uint8_t>& v) {
       .clone();
 }
 
-torch::Tensor mask_of(const Occ3DLabels& gt, const std::string& mask) {
-  if (mask == "camera") return to_tensor(gt.mask_camera);
-  if (mask == "lidar") return to_tensor(gt.mask_lidar);
+torch::Tensor mask_of(const Occ3DLabels& gt, VisibilityMask mask) {
+  if (mask == VisibilityMask::kCamera) return to_tensor(gt.mask_camera);
+  if (mask == VisibilityMask::kLidar) return to_tensor(gt.mask_lidar);
   return {};
-}
-
-void check_mask(const std::string& mask) {
-  SW_CHECK(mask == "none" || mask == "camera" || mask == "lidar", "mask must be none, camera or lidar, got '", mask,
-           "'");
 }
 
 std::string first_five(const std::vector<std::string>& v) {
@@ -109,30 +105,9 @@ std::string first_five(const std::vector<std::string>& v) {
   return join(shown, ", ") + (v.size() > 5 ? ", ..." : "");
 }
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
-}
-
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += c;
-    else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-      o += buf;
-    } else o += c;
-  }
-  return o + "\"";
-}
 }  // namespace
 
-OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string& gt_root, const std::string& mask) {
-  check_mask(mask);
+OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string& gt_root, VisibilityMask mask) {
   const auto preds = index_predictions(pred_dir);
   const auto gts = index_occ3d_gt(gt_root);
   std::vector<std::string> unknown;
@@ -148,7 +123,7 @@ OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string
   r.num_gt = static_cast<int64_t>(gts.size());
   for (const auto& [token, gt_path] : gts)
     if (!preds.count(token)) r.gt_without_pred.push_back(token);
-  const bool need_masks = mask != "none";
+  const bool need_masks = mask != VisibilityMask::kNone;
   for (const auto& [token, pred_path] : preds) {
     const Occ3DLabels gt = read_occ3d_labels(gts.at(token), need_masks);
     const torch::Tensor pred = read_prediction_npz(pred_path);
@@ -159,28 +134,23 @@ OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string
 
 std::string occ_result_json(const OccDirEvalResult& r) {
   const auto iou = r.confusion.per_class_iou();
-  std::ostringstream os;
-  os << "{\n  \"protocol\": " << json_string(occ_protocol(r.mask)) << ",\n";
-  os << "  \"mask\": " << json_string(r.mask) << ",\n";
-  os << "  \"units\": \"percent\",\n";
-  os << "  \"miou\": " << json_number(100 * r.confusion.miou()) << ",\n";
-  os << "  \"iou\": " << json_number(100 * r.confusion.geometric_iou()) << ",\n";
-  os << "  \"per_class_iou\": {";
+  json::Writer w;
+  w.begin_object();
+  w.member("protocol", occ_protocol(r.mask)).member("mask", choice_name(r.mask)).member("units", "percent");
+  w.key("miou").number(100 * r.confusion.miou(), 17);
+  w.key("iou").number(100 * r.confusion.geometric_iou(), 17);
+  w.key("per_class_iou").begin_object(json::Writer::Layout::kInline);
   for (int64_t c = 0; c < occ::kNumLabels - 1; ++c)
-    os << (c ? ", " : "") << json_string(occ::kLabelNames[static_cast<size_t>(c)]) << ": "
-       << json_number(100 * iou[static_cast<size_t>(c)]);
-  os << "},\n";
-  os << "  \"num_samples\": " << r.confusion.num_samples() << ",\n";
-  os << "  \"num_pred\": " << r.num_pred << ",\n";
-  os << "  \"num_gt\": " << r.num_gt << ",\n";
-  os << "  \"num_gt_without_pred\": " << r.gt_without_pred.size() << "\n}\n";
-  return os.str();
+    w.key(occ::kLabelNames[static_cast<size_t>(c)]).number(100 * iou[static_cast<size_t>(c)], 17);
+  w.end_object();
+  w.member("num_samples", r.confusion.num_samples()).member("num_pred", r.num_pred).member("num_gt", r.num_gt);
+  w.member("num_gt_without_pred", r.gt_without_pred.size());
+  return w.end_object().str();
 }
 
 OccHorizonsResult evaluate_occ_horizons(const OccHorizonFolders& layout, const std::vector<int64_t>& offsets,
                                         const std::string& gt_root, const NuScenesTables& tables,
-                                        const std::string& mask) {
-  check_mask(mask);
+                                        VisibilityMask mask) {
   SW_CHECK(!offsets.empty(), "evaluate_occ_horizons: no offset to score");
   for (auto k : offsets)
     SW_CHECK_DATA(std::find(layout.offsets.begin(), layout.offsets.end(), k) != layout.offsets.end(), "'",
@@ -232,7 +202,7 @@ OccHorizonsResult evaluate_occ_horizons(const OccHorizonFolders& layout, const s
                   "' have no GT frame under '", gt_root, "': ", first_five(no_gt));
   }
   r.has_copy = all_have_current;  // the baseline needs the current-frame prediction of every scored token
-  const bool need_masks = mask != "none";
+  const bool need_masks = mask != VisibilityMask::kNone;
   for (const Job& j : jobs) {
     const Occ3DLabels gt = read_occ3d_labels(gts.at(j.gt), need_masks);
     const torch::Tensor g = to_tensor(gt.semantics), m = mask_of(gt, mask);
@@ -245,38 +215,45 @@ OccHorizonsResult evaluate_occ_horizons(const OccHorizonFolders& layout, const s
 }
 
 std::string occ_horizons_json(const OccHorizonsResult& r) {
-  auto pct = [](double v) { return json_number(100 * v); };
-  std::ostringstream os;
-  os << "{\n  \"protocol\": " << json_string(occ_protocol(r.mask)) << ",\n";
-  os << "  \"mask\": " << json_string(r.mask) << ",\n";
-  os << "  \"units\": \"percent\",\n  \"horizons\": {";
-  bool first = true;
+  using Layout = json::Writer::Layout;
+  json::Writer w;
+  auto pct = [&w](double v) -> json::Writer& { return w.number(100 * v, 17); };
+  w.begin_object();
+  w.member("protocol", occ_protocol(r.mask)).member("mask", choice_name(r.mask)).member("units", "percent");
+  w.key("horizons").begin_object();
   for (auto k : r.model.offsets()) {
     const OccConfusion& c = r.model.at(k);
     const auto iou = c.per_class_iou();
-    os << (first ? "\n" : ",\n") << "    " << json_string(horizon_key(k)) << ": {\"offset\": " << k
-       << ", \"miou\": " << pct(c.miou()) << ", \"iou\": " << pct(c.geometric_iou()) << ", \"per_class_iou\": {";
-    for (int64_t cl = 0; cl < occ::kNumLabels - 1; ++cl)
-      os << (cl ? ", " : "") << json_string(occ::kLabelNames[static_cast<size_t>(cl)]) << ": "
-         << pct(iou[static_cast<size_t>(cl)]);
-    os << "}, \"num_samples\": " << c.num_samples() << ", \"num_pred\": " << r.num_pred.at(k)
-       << ", \"num_past_scene_end\": " << r.past_scene_end.at(k) << "}";
-    first = false;
-  }
-  os << "\n  },\n  \"miou_avg\": " << pct(r.model.average_miou()) << ",\n  \"iou_avg\": " << pct(r.model.average_iou());
-  auto baseline = [&](const char* key, const ForecastOccEvaluator& e) {
-    os << ",\n  \"" << key << "\": {";
-    for (size_t i = 0; i < e.offsets().size(); ++i) {
-      const OccConfusion& c = e.at(e.offsets()[i]);
-      os << (i ? ", " : "") << json_string(horizon_key(e.offsets()[i])) << ": {\"miou\": " << pct(c.miou())
-         << ", \"iou\": " << pct(c.geometric_iou()) << "}";
+    w.key(horizon_key(k)).begin_object(Layout::kInline).member("offset", k);
+    w.key("miou");
+    pct(c.miou()).key("iou");
+    pct(c.geometric_iou()).key("per_class_iou").begin_object();
+    for (int64_t cl = 0; cl < occ::kNumLabels - 1; ++cl) {
+      w.key(occ::kLabelNames[static_cast<size_t>(cl)]);
+      pct(iou[static_cast<size_t>(cl)]);
     }
-    os << ", \"avg\": {\"miou\": " << pct(e.average_miou()) << ", \"iou\": " << pct(e.average_iou()) << "}}";
+    w.end_object().member("num_samples", c.num_samples()).member("num_pred", r.num_pred.at(k));
+    w.member("num_past_scene_end", r.past_scene_end.at(k)).end_object();
+  }
+  w.end_object().key("miou_avg");
+  pct(r.model.average_miou()).key("iou_avg");
+  pct(r.model.average_iou());
+  auto baseline = [&](const char* key, const ForecastOccEvaluator& e) {
+    w.key(key).begin_object(Layout::kInline);
+    for (const int64_t k : e.offsets()) {
+      const OccConfusion& c = e.at(k);
+      w.key(horizon_key(k)).begin_object().key("miou");
+      pct(c.miou()).key("iou");
+      pct(c.geometric_iou()).end_object();
+    }
+    w.key("avg").begin_object().key("miou");
+    pct(e.average_miou()).key("iou");
+    pct(e.average_iou()).end_object().end_object();
   };
   if (r.has_copy) baseline("baseline_copy", r.copy);
   baseline("baseline_most_frequent", occ_most_frequent_baseline(r.model).scores);
-  os << ",\n  \"num_gt\": " << r.num_gt << "\n}\n";
-  return os.str();
+  w.member("num_gt", r.num_gt);
+  return w.end_object().str();
 }
 
 }  // namespace sw

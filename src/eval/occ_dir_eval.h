@@ -16,13 +16,14 @@
 #include <vector>
 
 #include "data/nuscenes_tables.h"
+#include "eval/eval_modes.h"
 #include "eval/occ_metrics.h"
 
 namespace sw {
 
 struct OccDirEvalResult {
   OccConfusion confusion;
-  std::string mask = "none";
+  VisibilityMask mask = VisibilityMask::kNone;
   int64_t num_pred = 0;              ///< prediction files found
   int64_t num_gt = 0;                ///< GT frames found
   std::vector<std::string> gt_without_pred;  ///< GT tokens with no prediction (sorted)
@@ -46,16 +47,16 @@ OccHorizonFolders find_horizon_folders(const std::string& pred_dir);
 /// Read one prediction file: (200, 200, 16) uint8 CPU tensor of labels checked to be in 0..17.
 torch::Tensor read_prediction_npz(const std::string& path);
 
-/// mask: "none", "camera" or "lidar" (only voxels with mask != 0 counted).
+/// mask: camera or lidar count only the voxels with that mask != 0.
 OccDirEvalResult evaluate_occ_dir(const std::string& pred_dir, const std::string& gt_root,
-                                  const std::string& mask = "none");
+                                  VisibilityMask mask = VisibilityMask::kNone);
 
 /// The JSON document of a result: miou, iou (x100, null for NaN), per_class_iou {17 class names}, num_samples,
 /// protocol, mask, num_pred, num_gt, num_gt_without_pred.
 std::string occ_result_json(const OccDirEvalResult& r);
 
 struct OccHorizonsResult {
-  std::string mask = "none";
+  VisibilityMask mask = VisibilityMask::kNone;
   ForecastOccEvaluator model;  ///< one confusion per scored offset
   /// <root>/0/<token> scored against the GT of every scored horizon (the copy-current-frame baseline); only
   /// when <root>/0/ holds the current-frame prediction of every scored token
@@ -72,7 +73,7 @@ struct OccHorizonsResult {
 /// GT under gt_root, is a DataError naming up to 5 tokens.
 OccHorizonsResult evaluate_occ_horizons(const OccHorizonFolders& layout, const std::vector<int64_t>& offsets,
                                         const std::string& gt_root, const NuScenesTables& tables,
-                                        const std::string& mask = "none");
+                                        VisibilityMask mask = VisibilityMask::kNone);
 
 /// JSON: protocol, mask, units, horizons {"<key>": {miou, iou, per_class_iou, num_samples, num_pred,
 /// num_past_scene_end}}, miou_avg / iou_avg (mean over the offsets > 0), and with the copy baseline

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "io/json.h"
+#include "io/json_writer.h"
 
 namespace sw {
 
@@ -121,21 +122,20 @@ void write_plan_file(const std::string& path, const std::map<std::string, torch:
   SW_CHECK(frame != PlanFrame::kUnknown, "write_plan_file: the frame must be lidar or ego");
   std::ofstream js(path);
   SW_CHECK_DATA(js.good(), "cannot write '", path, "'");
-  js << "{\n  \"frame\": \"" << plan_frame_name(frame) << "\",\n  \"units\": \"m\",\n  \"waypoints\": \"cumulative\",\n"
-     << "  \"step_s\": 0.5,\n  \"trajectories\": {";
-  bool first = true;
+  json::Writer w;
+  w.begin_object().member("frame", plan_frame_name(frame)).member("units", "m").member("waypoints", "cumulative");
+  w.key("step_s").number(0.5).key("trajectories").begin_object();
   for (const auto& [token, wp] : waypoints) {
     const auto a = wp.to(torch::kCPU, torch::kFloat).contiguous();
     SW_CHECK(a.dim() == 2 && a.size(1) >= 2, "write_plan_file: token ", token, ": expected (S, 2) waypoints, got ",
              a.sizes());
     const auto acc = a.accessor<float, 2>();
-    js << (first ? "\n" : ",\n") << "    \"" << token << "\": [";
+    w.key(token).begin_array();
     for (int64_t s = 0; s < a.size(0); ++s)
-      js << (s ? ", " : "") << "[" << json_float(acc[s][0]) << ", " << json_float(acc[s][1]) << "]";
-    js << "]";
-    first = false;
+      w.begin_array().raw(json_float(acc[s][0])).raw(json_float(acc[s][1])).end_array();
+    w.end_array();
   }
-  js << "\n  }\n}\n";
+  js << w.end_object().end_object().str();
   SW_CHECK_DATA(js.good(), "error writing '", path, "'");
 }
 
@@ -266,33 +266,27 @@ PlanEvalReport evaluate_planning(const NuScenesTables& t, const std::map<std::st
 }
 
 std::string plan_result_json(const PlanEvalReport& r) {
-  auto num = [](double v) {
-    if (!std::isfinite(v)) return std::string("null");
-    std::ostringstream os;
-    os.precision(17);
-    os << v;
-    return os.str();
-  };
-  std::ostringstream os;
   const PlanningResult& p = r.result;
-  os << "{\n  \"protocol\": \"ST-P3 planning metric (AD-MLP deps/stp3 PlanningMetric"
-     << (p.admlp_variant ? ", PlanningMetric_3 variant" : "") << "), regenerated GT-box obstacle maps\",\n";
-  os << "  \"units\": {\"l2\": \"m\", \"col\": \"percent\"},\n";
+  json::Writer w;
+  w.begin_object().member("protocol", std::string("ST-P3 planning metric (AD-MLP deps/stp3 PlanningMetric") +
+                                          (p.admlp_variant ? ", PlanningMetric_3 variant" : "") +
+                                          "), regenerated GT-box obstacle maps");
+  w.key("units").begin_object(json::Writer::Layout::kInline).member("l2", "m").member("col", "percent").end_object();
   for (const char* proto : {"stp3", "uniad"}) {
     const bool st = std::string(proto) == "stp3";
-    os << "  \"" << proto << "\": {";
+    w.key(proto).begin_object(json::Writer::Layout::kInline);
     for (const auto& h : p.horizons) {
-      os << "\"l2_" << h.seconds << "s\": " << num(st ? h.l2_stp3 : h.l2_uniad) << ", \"col_" << h.seconds
-         << "s\": " << num(100 * (st ? h.col_stp3 : h.col_uniad)) << ", \"obj_col_" << h.seconds
-         << "s\": " << num(100 * (st ? h.obj_col_stp3 : h.obj_col_uniad)) << ", ";
+      const std::string t = std::to_string(h.seconds) + "s";
+      w.key("l2_" + t).number(st ? h.l2_stp3 : h.l2_uniad, 17);
+      w.key("col_" + t).number(100 * (st ? h.col_stp3 : h.col_uniad), 17);
+      w.key("obj_col_" + t).number(100 * (st ? h.obj_col_stp3 : h.obj_col_uniad), 17);
     }
-    os << "\"l2_avg\": " << num(st ? p.avg_l2_stp3() : p.avg_l2_uniad())
-       << ", \"col_avg\": " << num(100 * (st ? p.avg_col_stp3() : p.avg_col_uniad())) << "},\n";
+    w.key("l2_avg").number(st ? p.avg_l2_stp3() : p.avg_l2_uniad(), 17);
+    w.key("col_avg").number(100 * (st ? p.avg_col_stp3() : p.avg_col_uniad()), 17).end_object();
   }
-  os << "  \"num_samples\": " << p.num_samples << ",\n  \"num_pred\": " << r.num_pred
-     << ",\n  \"num_filter\": " << r.num_filter << ",\n  \"filter_without_pred\": " << r.filter_without_pred
-     << ",\n  \"pred_outside_filter\": " << r.pred_outside_filter << "\n}\n";
-  return os.str();
+  w.member("num_samples", p.num_samples).member("num_pred", r.num_pred).member("num_filter", r.num_filter);
+  w.member("filter_without_pred", r.filter_without_pred).member("pred_outside_filter", r.pred_outside_filter);
+  return w.end_object().str();
 }
 
 }  // namespace sw

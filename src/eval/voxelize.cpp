@@ -216,7 +216,7 @@ torch::Tensor voxelize_occupancy(const torch::Tensor& logits, const torch::Tenso
            " but points on ", points_norm.device());
   torch::NoGradGuard no_grad;
   const torch::Tensor& thr = threshold_tensor(opts, logits.device());
-  if (logits.is_cuda() && ops::cuda_ops_available() && opts.num_classes() <= ops::kVoxelizeCudaMaxClasses) {
+  if (ops::use_cuda_kernel(opts.backend, logits.device()) && opts.num_classes() <= ops::kVoxelizeCudaMaxClasses) {
     ops::VoxelizeParams p;
     p.pc_range = opts.pc_range;
     p.voxel_size = opts.voxel_size;

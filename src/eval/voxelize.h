@@ -13,6 +13,8 @@
 #include <array>
 #include <vector>
 
+#include "ops/op_backend.h"
+
 namespace sw {
 
 struct EvalConfig;
@@ -26,6 +28,8 @@ struct VoxelizeOptions {
   double ctr_dist_thr = 3.0;  ///< m: drop points at least this far from their query's centroid
   double spread_thr = 0.1;    ///< normalised units: spread suppression radius for manmade / vegetation
   bool padding = true;        ///< morphological closing with restore (step 5)
+  /// kAuto: CUDA tensors through the fused kernels (ops::voxelize_cuda); kReference: the ATen ops below everywhere
+  ops::OpBackend backend = ops::OpBackend::kAuto;
 
   /// The grid of the model config (`model.pc_range`, 6 values; `model.voxel_size`), the rest from the eval config.
   static VoxelizeOptions from_config(const std::vector<double>& pc_range, double voxel_size, const EvalConfig& eval);
@@ -36,7 +40,7 @@ struct VoxelizeOptions {
 };
 
 /// The whole get_occ routine for one sample (fused CUDA kernels when the inputs are on CUDA and
-/// ops::cuda_ops_available(), else voxelize_with_thresholds()).
+/// ops::use_cuda_kernel(opts.backend, device), else voxelize_with_thresholds()).
 ///   logits:      (Q, R, C) class logits (any float dtype, converted to float32)
 ///   points_norm: (Q, R, 3) normalised point positions, same device
 /// Returns (X, Y, Z) uint8 labels in 0..C (C = free) on the input device.

@@ -1,8 +1,11 @@
+// PNG through libpng (io/png.h; docs/architecture.md, "File formats: ours or a library", for why libpng).
 #include "io/png.h"
 
-#include <zlib.h>
+#include <png.h>
 
-#include <cstdlib>
+#include <algorithm>
+#include <csetjmp>
+#include <cstdio>
 #include <cstring>
 
 #include "core/error.h"
@@ -10,153 +13,109 @@
 namespace sw {
 namespace {
 
-constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+constexpr size_t kMessage = 256;
 
-void put_u32(std::string& s, uint32_t v) {
-  for (int i = 3; i >= 0; --i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+// libpng reports errors by calling this and never returning: the message is kept and control goes back to the
+// setjmp of the frame that runs libpng (png_jmpbuf). Warnings (e.g. an unknown ancillary chunk) are ignored.
+struct PngErr {
+  char message[kMessage] = "unknown libpng error";
+};
+
+void png_error_fn(png_structp p, png_const_charp msg) {
+  auto* e = static_cast<PngErr*>(png_get_error_ptr(p));
+  std::snprintf(e->message, kMessage, "%s", msg ? msg : "unknown libpng error");
+  png_longjmp(p, 1);
 }
-uint32_t get_u32(const std::string& s, size_t at) {
-  return (uint32_t(uint8_t(s[at])) << 24) | (uint32_t(uint8_t(s[at + 1])) << 16) | (uint32_t(uint8_t(s[at + 2])) << 8) |
-         uint32_t(uint8_t(s[at + 3]));
+void png_warning_fn(png_structp, png_const_charp) {}
+
+void append(png_structp p, png_bytep data, png_size_t n) {
+  static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<const char*>(data), n);
+}
+void no_flush(png_structp) {}
+
+struct Reader {
+  const std::string* bytes;
+  size_t at = 0;
+};
+void read_fn(png_structp p, png_bytep out, png_size_t n) {
+  auto* r = static_cast<Reader*>(png_get_io_ptr(p));
+  if (r->at + n > r->bytes->size()) png_error(p, "truncated PNG");
+  std::memcpy(out, r->bytes->data() + r->at, n);
+  r->at += n;
 }
 
-void put_chunk(std::string& out, const char type[4], const std::string& data) {
-  put_u32(out, static_cast<uint32_t>(data.size()));
-  std::string td(type, 4);
-  td += data;
-  out += td;
-  put_u32(out,
-          static_cast<uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(td.data()), static_cast<uInt>(td.size()))));
-}
-
-int paeth(int a, int b, int c) {
-  const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-  if (pa <= pb && pa <= pc) return a;
-  return pb <= pc ? b : c;
-}
-
-/// Predictor of filter `f` for byte i of a row (bpp bytes a pixel); prev = previous raw row (or zeros).
-inline int predict(int f, const uint8_t* row, const uint8_t* prev, size_t i, size_t bpp) {
-  const int a = i >= bpp ? row[i - bpp] : 0, b = prev[i], c = i >= bpp ? prev[i - bpp] : 0;
-  switch (f) {
-    case 1:
-      return a;
-    case 2:
-      return b;
-    case 3:
-      return (a + b) / 2;
-    case 4:
-      return paeth(a, b, c);
-    default:
-      return 0;
+// The frames that call setjmp hold no C++ objects that libpng's longjmp could skip: the output string and the
+// image are the caller's.
+bool encode_c(const uint8_t* rgb, int width, int height, int level, std::string* out, PngErr* err) {
+  png_structp p = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, png_error_fn, png_warning_fn);
+  if (!p) return false;
+  png_infop info = png_create_info_struct(p);
+  if (setjmp(png_jmpbuf(p))) {
+    png_destroy_write_struct(&p, &info);
+    return false;
   }
+  if (!info) png_error(p, "out of memory");
+  png_set_write_fn(p, out, append, no_flush);
+  png_set_IHDR(p, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, PNG_COLOR_TYPE_RGB,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_compression_level(p, level);
+  png_set_filter(p, 0, PNG_ALL_FILTERS);  // per row the filter of least sum of absolute differences
+  png_write_info(p, info);
+  for (int y = 0; y < height; ++y) png_write_row(p, const_cast<png_bytep>(rgb + static_cast<size_t>(y) * width * 3));
+  png_write_end(p, nullptr);
+  png_destroy_write_struct(&p, &info);
+  return true;
+}
+
+bool decode_c(const std::string& bytes, PngImage* img, PngErr* err) {
+  png_structp p = png_create_read_struct(PNG_LIBPNG_VER_STRING, err, png_error_fn, png_warning_fn);
+  if (!p) return false;
+  png_infop info = png_create_info_struct(p);
+  Reader r{&bytes};
+  if (setjmp(png_jmpbuf(p))) {
+    png_destroy_read_struct(&p, &info, nullptr);
+    return false;
+  }
+  if (!info) png_error(p, "out of memory");
+  if (bytes.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) != 0)
+    png_error(p, "not a PNG file");
+  png_set_read_fn(p, &r, read_fn);
+  png_read_info(p, info);
+  const png_uint_32 w = png_get_image_width(p, info), h = png_get_image_height(p, info);
+  if (w == 0 || h == 0 || w > (1u << 16) || h > (1u << 16)) png_error(p, "image size out of range");
+  // every colour type and bit depth to 8-bit RGB: palette and grey expanded, 16 bits stripped, alpha dropped
+  png_set_expand(p);
+  png_set_strip_16(p);
+  png_set_strip_alpha(p);
+  png_set_gray_to_rgb(p);
+  const int passes = png_set_interlace_handling(p);
+  png_read_update_info(p, info);
+  if (png_get_rowbytes(p, info) != static_cast<size_t>(w) * 3) png_error(p, "unexpected row size after conversion");
+  img->width = static_cast<int>(w);
+  img->height = static_cast<int>(h);
+  img->rgb.resize(static_cast<size_t>(w) * h * 3);
+  for (int pass = 0; pass < passes; ++pass)  // row by row into the caller's image: no row-pointer array here
+    for (png_uint_32 y = 0; y < h; ++y) png_read_row(p, img->rgb.data() + static_cast<size_t>(y) * w * 3, nullptr);
+  png_read_end(p, nullptr);
+  png_destroy_read_struct(&p, &info, nullptr);
+  return true;
 }
 
 }  // namespace
 
 std::string encode_png(const uint8_t* rgb, int width, int height, int zlib_level) {
   SW_CHECK(width > 0 && height > 0, "cannot encode an empty ", width, "x", height, " image");
-  const size_t stride = static_cast<size_t>(width) * 3;
-  std::string raw;
-  raw.reserve((stride + 1) * height);
-  std::vector<uint8_t> zeros(stride, 0), best(stride), cand(stride);
-  for (int y = 0; y < height; ++y) {
-    const uint8_t* row = rgb + y * stride;
-    const uint8_t* prev = y ? row - stride : zeros.data();
-    long best_cost = -1;
-    int best_f = 0;
-    for (int f = 0; f < 5; ++f) {
-      long cost = 0;
-      for (size_t i = 0; i < stride; ++i) {
-        cand[i] = static_cast<uint8_t>(row[i] - predict(f, row, prev, i, 3));
-        cost += cand[i] < 128 ? cand[i] : 256 - cand[i];
-      }
-      if (best_cost < 0 || cost < best_cost) {
-        best_cost = cost;
-        best_f = f;
-        best.swap(cand);
-      }
-    }
-    raw.push_back(static_cast<char>(best_f));
-    raw.append(reinterpret_cast<const char*>(best.data()), stride);
-  }
-  uLongf zlen = compressBound(static_cast<uLong>(raw.size()));
-  std::string z(zlen, '\0');
-  SW_CHECK(compress2(reinterpret_cast<Bytef*>(&z[0]), &zlen, reinterpret_cast<const Bytef*>(raw.data()),
-                     static_cast<uLong>(raw.size()), zlib_level) == Z_OK,
-           "zlib compress2 failed");
-  z.resize(zlen);
-  std::string out(reinterpret_cast<const char*>(kSignature), 8);
-  std::string ihdr;
-  put_u32(ihdr, static_cast<uint32_t>(width));
-  put_u32(ihdr, static_cast<uint32_t>(height));
-  ihdr += std::string("\x08\x02\x00\x00\x00", 5);  // depth 8, RGB, deflate, adaptive filtering, no interlace
-  put_chunk(out, "IHDR", ihdr);
-  put_chunk(out, "IDAT", z);
-  put_chunk(out, "IEND", "");
+  SW_CHECK(zlib_level >= 0 && zlib_level <= 9, "PNG zlib level must be in 0..9, got ", zlib_level);
+  std::string out;
+  PngErr err;
+  SW_CHECK(encode_c(rgb, width, height, zlib_level, &out, &err), "PNG encoding failed: ", err.message);
   return out;
 }
 
 PngImage decode_png(const std::string& bytes, const std::string& what) {
-  SW_CHECK_DATA(bytes.size() >= 8 && std::memcmp(bytes.data(), kSignature, 8) == 0, what, ": not a PNG file");
-  size_t at = 8;
-  uint32_t w = 0, h = 0;
-  int colour = -1;
-  std::string idat;
-  bool end = false;
-  while (!end) {
-    SW_CHECK_DATA(at + 12 <= bytes.size(), what, ": truncated PNG (chunk header at byte ", at, ")");
-    const uint32_t len = get_u32(bytes, at);
-    SW_CHECK_DATA(at + 12 + len <= bytes.size(), what, ": truncated PNG chunk at byte ", at);
-    const std::string type = bytes.substr(at + 4, 4);
-    const uint32_t crc = get_u32(bytes, at + 8 + len);
-    SW_CHECK_DATA(crc == crc32(0, reinterpret_cast<const Bytef*>(bytes.data() + at + 4), len + 4), what,
-                  ": CRC mismatch in chunk ", type);
-    const std::string data = bytes.substr(at + 8, len);
-    if (type == "IHDR") {
-      SW_CHECK_DATA(len == 13, what, ": IHDR of ", len, " bytes");
-      w = get_u32(data, 0);
-      h = get_u32(data, 4);
-      colour = uint8_t(data[9]);
-      SW_CHECK_DATA(uint8_t(data[8]) == 8, what, ": bit depth ", int(uint8_t(data[8])), " (only 8 is read)");
-      SW_CHECK_DATA(colour == 0 || colour == 2 || colour == 6, what, ": colour type ", colour, " (0, 2, 6 are read)");
-      SW_CHECK_DATA(uint8_t(data[12]) == 0, what, ": interlaced PNG is not read");
-    } else if (type == "IDAT") {
-      idat += data;
-    } else if (type == "IEND") {
-      end = true;
-    }
-    at += 12 + len;
-  }
-  SW_CHECK_DATA(colour >= 0 && w > 0 && h > 0, what, ": PNG without a valid IHDR");
-  const size_t bpp = colour == 0 ? 1 : colour == 2 ? 3 : 4;
-  const size_t stride = w * bpp;
-  std::string raw((stride + 1) * h, '\0');
-  uLongf rlen = static_cast<uLongf>(raw.size());
-  SW_CHECK_DATA(uncompress(reinterpret_cast<Bytef*>(&raw[0]), &rlen, reinterpret_cast<const Bytef*>(idat.data()),
-                           static_cast<uLong>(idat.size())) == Z_OK &&
-                    rlen == raw.size(),
-                what, ": corrupt PNG image data");
   PngImage img;
-  img.width = static_cast<int>(w);
-  img.height = static_cast<int>(h);
-  img.rgb.resize(static_cast<size_t>(w) * h * 3);
-  std::vector<uint8_t> prev(stride, 0), cur(stride);
-  for (uint32_t y = 0; y < h; ++y) {
-    const uint8_t* src = reinterpret_cast<const uint8_t*>(raw.data()) + y * (stride + 1);
-    const int f = src[0];
-    SW_CHECK_DATA(f <= 4, what, ": bad filter type ", f, " in row ", y);
-    for (size_t i = 0; i < stride; ++i)
-      cur[i] = static_cast<uint8_t>(src[1 + i] + predict(f, cur.data(), prev.data(), i, bpp));
-    for (uint32_t x = 0; x < w; ++x) {
-      const uint8_t* p = &cur[x * bpp];
-      uint8_t* q = &img.rgb[(static_cast<size_t>(y) * w + x) * 3];
-      q[0] = p[0];
-      q[1] = bpp == 1 ? p[0] : p[1];
-      q[2] = bpp == 1 ? p[0] : p[2];
-    }
-    prev.swap(cur);
-  }
+  PngErr err;
+  SW_CHECK_DATA(decode_c(bytes, &img, &err), what, ": ", err.message);
   return img;
 }
 

@@ -1,7 +1,7 @@
-// PNG writing and reading on zlib alone (no libpng): 8-bit RGB, non-interlaced. The writer picks per row the
-// filter (None, Sub, Up, Average, Paeth) with the least sum of absolute differences, the usual heuristic; the reader
-// accepts any filter, colour types 0 (grey), 2 (RGB) and 6 (RGBA, alpha dropped), bit depth 8, and checks every
-// chunk CRC. Errors are sw::DataError naming the source.
+// PNG through libpng. The writer: 8-bit RGB, non-interlaced, per row the filter (None, Sub, Up, Average, Paeth)
+// with the least sum of absolute differences (libpng's adaptive heuristic). The reader: any PNG (every colour type
+// and bit depth, interlaced or not) converted to 8-bit RGB (palette and grey expanded, 16 bits stripped, alpha
+// dropped), chunk CRCs checked. Errors are sw::DataError naming the source.
 #pragma once
 #include <cstdint>
 #include <string>

@@ -7,12 +7,22 @@
 #include <string>
 #include <vector>
 
-#include "losses/nearest_neighbor.h"
+#include "core/choice.h"
+#include "ops/nearest_neighbor.h"
 
 namespace sw {
 
+/// train.loss.chamfer [compat]: SmoothL1 of the matched distances (reference code) or squared L2 (paper),
+/// docs/model.md §6.1.
+enum class PointLoss { kSmoothL1, kSquaredL2 };
+
+template <>
+struct ChoiceNames<PointLoss> {
+  static constexpr Named<PointLoss> list[] = {{PointLoss::kSmoothL1, "smooth_l1"}, {PointLoss::kSquaredL2, "squared_l2"}};
+};
+
 struct PointSetLossOptions {
-  std::string chamfer = "smooth_l1";  ///< "smooth_l1" (reference code) or "squared_l2" (paper) [compat]
+  PointLoss chamfer = PointLoss::kSmoothL1;
   double pts_beta = 0.2;              ///< SmoothL1 beta (m)
   double pts_weight = 0.5;            ///< weight of each direction of the point loss
   double cls_weight = 2.0;            ///< focal-loss weight
@@ -26,8 +36,8 @@ struct PointSetLossOptions {
   double dist_norm = std::sqrt(80.0 * 80.0 + 80.0 * 80.0);  ///< 113.137: range diagonal of the distance factor
   double prox_min = 0.4;              ///< clamp(1 / ||x - y||, prox_min, prox_max)
   double prox_max = 1.0;
-  int64_t nn_chunk = 4096;            ///< rows per chunk of the nearest-neighbour search
-  NearestNeighborFn matcher;          ///< optional replacement for nearest_neighbor (e.g. a CUDA kernel)
+  NearestNeighborOptions nn;          ///< how nearest_neighbor searches (chunk, grid, backend)
+  NearestNeighborFn matcher;          ///< optional replacement for nearest_neighbor (e.g. a benchmark's)
 };
 
 /// Fill PointSetLossOptions from a struct with LossConfig's field names (train.loss).
@@ -43,7 +53,7 @@ PointSetLossOptions loss_options_from(const LossConfigT& c) {
   o.empty_dist_thr = c.empty_dist_thr;
   o.empty_weight = c.empty_weight;
   o.cls_weights = c.cls_weights;
-  o.nn_chunk = c.nn_chunk;
+  o.nn.chunk(c.nn_chunk);
   return o;
 }
 

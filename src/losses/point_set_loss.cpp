@@ -17,7 +17,7 @@ torch::Tensor loss_dtype(const torch::Tensor& t) {
 }
 
 NearestNeighbor match(const torch::Tensor& query, const torch::Tensor& ref, const PointSetLossOptions& o) {
-  return o.matcher ? o.matcher(query, ref) : nearest_neighbor(query, ref, o.nn_chunk);
+  return o.matcher ? o.matcher(query, ref) : nearest_neighbor(query, ref, o.nn);
 }
 
 void check_sample(const PointSetSample& s, size_t b, const PointSetLossOptions& o) {
@@ -58,9 +58,7 @@ torch::Tensor gt_point_weights(const torch::Tensor& gt_points, const torch::Tens
 
 PointSetLossResult point_set_loss(const std::vector<PointSetSample>& batch, const PointSetLossOptions& o) {
   SW_CHECK(!batch.empty(), "point_set_loss: empty batch");
-  SW_CHECK(o.chamfer == "smooth_l1" || o.chamfer == "squared_l2", "point_set_loss: chamfer must be smooth_l1 or ",
-           "squared_l2, got '", o.chamfer, "'");
-  const bool sl1 = o.chamfer == "smooth_l1";
+  const bool sl1 = o.chamfer == PointLoss::kSmoothL1;
   const bool with_cls = batch.front().pred_logits.defined();
   PointSetLossResult r;
   std::vector<torch::Tensor> gt_terms, pred_terms, cls_terms;

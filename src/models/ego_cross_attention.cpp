@@ -8,8 +8,6 @@ namespace sw {
 namespace nn = torch::nn;
 
 EgoCrossAttentionImpl::EgoCrossAttentionImpl(const EgoCrossAttentionOptions& o) : o_(o) {
-  SW_CHECK(o.bias() == "reference" || o.bias() == "paper", "ego cross-attention: bias must be reference|paper, got '",
-           o.bias(), "'");
   attention = register_module("attention", AttentionWrapper(o.embed_dims(), o.num_heads(), o.dropout()));
   gen_tau = register_module("gen_tau", nn::Linear(o.embed_dims(), o.num_heads()));
   pos_embed = register_module("pos_embed", nn::Linear(3, o.embed_dims()));
@@ -31,7 +29,7 @@ torch::Tensor EgoCrossAttentionImpl::forward(const torch::Tensor& query, const t
       dist = (centres - pe).norm(2, -1);  // (B, M)
     }
     const auto tau = torch::softplus(gen_tau(keys)).permute({0, 2, 1});  // (B, H, M): per key and head
-    if (o_.bias() == "reference")
+    if (o_.bias() == EgoCrossBias::kReference)
       bias = tau * torch::exp(-dist / 40.0).unsqueeze(1);
     else
       bias = -tau * (dist * dist).unsqueeze(1);

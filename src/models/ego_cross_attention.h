@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "models/attention.h"
+#include "models/model_modes.h"
 
 namespace sw {
 
@@ -17,9 +18,9 @@ struct EgoCrossAttentionOptions {
   TORCH_ARG(std::vector<double>, pc_range) = std::vector<double>{-40, -40, -1, 40, 40, 5.4};
   /// ablation: false = plain MHA (no distance bias; positional embeddings kept)
   TORCH_ARG(bool, spatial) = true;
-  /// [compat] "reference": bias_h(j) = +softplus(gen_tau(K_j))_h * exp(-||p_e - c_j|| / 40);
-  /// "paper": bias_h(j) = -softplus(gen_tau(K_j))_h * ||p_e - c_j||^2 (tau kept positive, docs/model.md §13 item 3)
-  TORCH_ARG(std::string, bias) = "reference";
+  /// [compat] reference: bias_h(j) = +softplus(gen_tau(K_j))_h * exp(-||p_e - c_j|| / 40);
+  /// paper: bias_h(j) = -softplus(gen_tau(K_j))_h * ||p_e - c_j||^2 (tau kept positive, docs/model.md §13 item 3)
+  TORCH_ARG(EgoCrossBias, bias) = EgoCrossBias::kReference;
 };
 
 class EgoCrossAttentionImpl : public torch::nn::Module {

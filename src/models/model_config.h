@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/config_schema.h"
+#include "models/model_modes.h"
 
 namespace sw {
 
@@ -65,16 +66,16 @@ struct ModelConfig {
   bool pe_4d = true;                ///< SCF 4-D position encoding term
   bool state_condition = true;      ///< SCF adds the ego query to every scene query
   bool spatial_cross_attn = true;   ///< ego cross-attention with distance bias; off: plain MHA
-  std::string ego_state_input = "used";  ///< "used" (dagger) or "zeroed"
+  EgoStateInput ego_state_input = EgoStateInput::kUsed;  ///< used (dagger) or zeroed
 
   // reference-compatibility switches (docs/model.md §13) [compat]
-  std::string level_weight_pairing = "reference";  ///< reference: mis-paired g' = (t*G+g)/T; paper: (t, g)
-  std::string distance_bias = "unsquared";         ///< TS-MHSA bias -tau*||ci-cj|| (reference) or squared
-  std::string tau_constraint = "none";             ///< TS-MHSA tau: none (reference) or softplus
-  std::string scaling_origin = "range_corner";     ///< Adaptive Scaling in normalised coords or about the ego
-  std::string ego_cross_bias = "reference";        ///< +softplus(tau)exp(-d/40) (reference) or -tau*||p||^2
+  LevelWeightPairing level_weight_pairing = LevelWeightPairing::kReference;  ///< models/model_modes.h
+  DistanceBias distance_bias = DistanceBias::kUnsquared;
+  TauConstraint tau_constraint = TauConstraint::kNone;
+  ScalingOrigin scaling_origin = ScalingOrigin::kRangeCorner;
+  EgoCrossBias ego_cross_bias = EgoCrossBias::kReference;
   bool ego_query_recurrence = false;               ///< paper: q^{t+1} from q^t; reference: always initial
-  std::string scf_time = "flag";                   ///< 4-D PE time channel: flag 0/0.5 or frame_time k*0.5
+  ScfTime scf_time = ScfTime::kFlag;
   bool velocity_term = true;                       ///< SCF velocity branch for predicted moving classes
   bool extra_plan_step = true;                     ///< [QUIRK] extra planning step during the curriculum
 
@@ -108,18 +109,18 @@ struct ModelConfig {
     v.field("state_condition", state_condition,
             "ablation: ego-state conditioning of scene queries (docs/model.md §5.3)");
     v.field("spatial_cross_attn", spatial_cross_attn, "ablation: spatial (distance-biased) ego cross-attention");
-    v.choice("ego_state_input", ego_state_input, {"used", "zeroed"}, "ablation: ego-state vector used or zeroed");
-    v.choice("level_weight_pairing", level_weight_pairing, {"reference", "paper"},
+    v.choice("ego_state_input", ego_state_input, "ablation: ego-state vector used or zeroed");
+    v.choice("level_weight_pairing", level_weight_pairing,
              "[compat] level weights of (t, g) taken from group (t*G+g)/T (reference) or g (docs/model.md §4.2)");
-    v.choice("distance_bias", distance_bias, {"unsquared", "squared"},
+    v.choice("distance_bias", distance_bias,
              "[compat] TS-MHSA distance term (docs/model.md §4.4)");
-    v.choice("tau_constraint", tau_constraint, {"none", "softplus"}, "[compat] sign constraint of TS-MHSA tau");
-    v.choice("scaling_origin", scaling_origin, {"range_corner", "ego"},
+    v.choice("tau_constraint", tau_constraint, "[compat] sign constraint of TS-MHSA tau");
+    v.choice("scaling_origin", scaling_origin,
              "[compat] Adaptive Scaling about the range corner (reference) or the ego (paper)");
-    v.choice("ego_cross_bias", ego_cross_bias, {"reference", "paper"},
+    v.choice("ego_cross_bias", ego_cross_bias,
              "[compat] ego cross-attention bias: +softplus(tau)exp(-d/40) or -tau*||p||^2 (docs/model.md §5.2)");
     v.field("ego_query_recurrence", ego_query_recurrence, "[compat] paper: ego query q^{t+1} from q^t");
-    v.choice("scf_time", scf_time, {"flag", "frame_time"}, "[compat] 4-D PE time channel (docs/model.md §5.3 step 3)");
+    v.choice("scf_time", scf_time, "[compat] 4-D PE time channel (docs/model.md §5.3 step 3)");
     v.field("velocity_term", velocity_term, "[compat] velocity branch for moving classes in forecasting");
     v.field("extra_plan_step", extra_plan_step,
             "[compat] extra planning step during the curriculum (docs/model.md §5.3)");

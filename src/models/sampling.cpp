@@ -2,7 +2,6 @@
 
 #include "core/error.h"
 #include "models/point_coder.h"
-#include "ops/cuda_ops.h"
 #include "ops/msmv_sampling.h"
 
 namespace sw {
@@ -10,8 +9,6 @@ namespace sw {
 namespace nn = torch::nn;
 
 SamplingImpl::SamplingImpl(const SamplingOptions& o) : o_(o) {
-  SW_CHECK(o.level_weight_pairing() == "reference" || o.level_weight_pairing() == "paper",
-           "sampling: level_weight_pairing must be reference|paper, got '", o.level_weight_pairing(), "'");
   const int64_t gp = o.num_groups() * o.num_points();
   sampling_offset = register_module("sampling_offset", nn::Linear(o.embed_dims(), gp * 3));
   scale_weights = register_module("scale_weights", nn::Linear(o.embed_dims(), gp * o.num_levels()));
@@ -65,7 +62,7 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
 
   // level weights in kernel order (docs/model.md §4.2 step 6)
   torch::Tensor w;
-  if (o_.level_weight_pairing() == "reference") {
+  if (o_.level_weight_pairing() == LevelWeightPairing::kReference) {
     // flattened b*G*T + g*T + t and paired by flat index with the locations' b*T*G + t*G + g [QUIRK]
     w = omega.permute({0, 2, 1, 3, 4}).unsqueeze(2).expand({b, g, t, n, p, l}).reshape({b * g * t, n, p, l});
   } else {
@@ -78,15 +75,9 @@ torch::Tensor SamplingImpl::forward(const torch::Tensor& points, const torch::Te
   }
   // fused CUDA kernel when built with CUDA and the tensors live there; else the ATen reference (same contract)
   // (under bf16 autocast the kernel still reads/accumulates in float32: SparseWorld::to_kernel_layout hands it
-  // float32 levels, so the cast below is a no-op there; locations and weights are cast, the output is float32)
-  torch::Tensor out;
-  if (loc.is_cuda() && ops::cuda_ops_available()) {
-    std::vector<torch::Tensor> f32;
-    for (const auto& f : feats) f32.push_back(f.scalar_type() == torch::kFloat ? f : f.to(torch::kFloat));
-    out = ops::msmv_sampling_cuda(f32, loc.to(torch::kFloat), w.to(torch::kFloat));  // (B*T*G, N, C, P)
-  } else {
-    out = ops::msmv_sampling(feats, loc, w);
-  }
+  // float32 levels, so ops::msmv_sampling's cast is a no-op there; locations and weights are cast, the output is
+  // float32)
+  const torch::Tensor out = ops::msmv_sampling(feats, loc, w, backend_);  // (B*T*G, N, C, P)
   const int64_t c = out.size(2);
   return out.view({b, t, g, n, c, p}).permute({0, 3, 2, 1, 5, 4}).reshape({b, n, g, t * p, c});
 }

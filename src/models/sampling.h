@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "models/model_modes.h"
+#include "ops/op_backend.h"
+
 namespace sw {
 
 struct SamplingOptions {
@@ -17,9 +20,9 @@ struct SamplingOptions {
   TORCH_ARG(int64_t, image_h) = 256;    ///< network input height (pixels), normalises v
   TORCH_ARG(int64_t, image_w) = 704;    ///< network input width (pixels), normalises u
   TORCH_ARG(std::vector<double>, pc_range) = std::vector<double>{-40, -40, -1, 40, 40, 5.4};
-  /// [compat] "reference": level weights of (t, g) come from group floor((t*G+g)/T) (docs/model.md §4.2 step 6);
-  /// "paper": from group g.
-  TORCH_ARG(std::string, level_weight_pairing) = "reference";
+  /// [compat] reference: level weights of (t, g) come from group floor((t*G+g)/T) (docs/model.md §4.2 step 6);
+  /// paper: from group g.
+  TORCH_ARG(LevelWeightPairing, level_weight_pairing) = LevelWeightPairing::kReference;
 };
 
 /// Projected sampling locations of one call (exposed for tests).
@@ -42,10 +45,14 @@ class SamplingImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& points, const torch::Tensor& x, const std::vector<torch::Tensor>& feats,
                         const torch::Tensor& ego2img, SamplingGeometry* geometry = nullptr);
 
+  /// Which implementation of ops::msmv_sampling runs (SparseWorld::set_op_backend sets it on every layer).
+  void set_backend(ops::OpBackend backend) { backend_ = backend; }
+
   torch::nn::Linear sampling_offset{nullptr}, scale_weights{nullptr};
 
  private:
   SamplingOptions o_;
+  ops::OpBackend backend_ = ops::OpBackend::kAuto;
 };
 TORCH_MODULE(Sampling);
 

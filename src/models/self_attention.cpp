@@ -15,15 +15,11 @@ torch::Tensor build_temporal_mask(const torch::Tensor& stamps) {
 }
 
 SelfAttentionImpl::SelfAttentionImpl(int64_t embed_dims, int64_t num_heads, double dropout,
-                                     std::vector<double> pc_range, std::string distance_bias,
-                                     std::string tau_constraint)
+                                     std::vector<double> pc_range, DistanceBias distance_bias,
+                                     TauConstraint tau_constraint)
     : num_heads_(num_heads), pc_range_(std::move(pc_range)) {
-  SW_CHECK(distance_bias == "unsquared" || distance_bias == "squared", "self-attention: distance_bias must be ",
-           "unsquared|squared, got '", distance_bias, "'");
-  SW_CHECK(tau_constraint == "none" || tau_constraint == "softplus", "self-attention: tau_constraint must be ",
-           "none|softplus, got '", tau_constraint, "'");
-  squared_ = distance_bias == "squared";
-  softplus_ = tau_constraint == "softplus";
+  squared_ = distance_bias == DistanceBias::kSquared;
+  softplus_ = tau_constraint == TauConstraint::kSoftplus;
   attention = register_module("attention", AttentionWrapper(embed_dims, num_heads, dropout));
   gen_tau = register_module("gen_tau", nn::Linear(embed_dims, num_heads));
   torch::NoGradGuard ng;

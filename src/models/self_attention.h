@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "models/attention.h"
+#include "models/model_modes.h"
 
 namespace sw {
 
@@ -15,10 +16,10 @@ torch::Tensor build_temporal_mask(const torch::Tensor& stamps);
 
 class SelfAttentionImpl : public torch::nn::Module {
  public:
-  /// distance_bias: "unsquared" (reference) | "squared" (paper); tau_constraint: "none" (reference) |
-  /// "softplus". gen_tau init: weight 0, bias U(0, 2) (docs/model.md §8.1).
+  /// distance_bias: unsquared (reference) | squared (paper); tau_constraint: none (reference) | softplus
+  /// (models/model_modes.h). gen_tau init: weight 0, bias U(0, 2) (docs/model.md §8.1).
   SelfAttentionImpl(int64_t embed_dims, int64_t num_heads, double dropout, std::vector<double> pc_range,
-                    std::string distance_bias, std::string tau_constraint);
+                    DistanceBias distance_bias, TauConstraint tau_constraint);
 
   /// points (B, N, R, 3) normalised (input points of the layer), x (B, N, D), mask (N, N) float or undefined
   /// -> x + MHA(x, bias = -tau * dist(centres) + mask)   (B, N, D); the LayerNorm is the caller's.

@@ -3,7 +3,8 @@
 #include "core/error.h"
 #include "models/point_coder.h"
 #include "models/self_attention.h"
-#include "ops/cuda_ops.h"
+#include "models/sampling.h"
+#include "ops/op_backend.h"
 
 namespace sw {
 
@@ -26,12 +27,6 @@ SparseWorldImpl::SparseWorldImpl(const ModelConfig& cfg, int64_t image_h, int64_
     : cfg_(cfg), image_h_(image_h), image_w_(image_w) {
   cfg.validate("model");
   SW_CHECK(image_h > 0 && image_w > 0, "SparseWorld: bad input size ", image_h, "x", image_w);
-  SW_CHECK(cfg.ego_state_input == "used" || cfg.ego_state_input == "zeroed", "model.ego_state_input must be ",
-           "used|zeroed, got '", cfg.ego_state_input, "'");
-  SW_CHECK(cfg.scaling_origin == "range_corner" || cfg.scaling_origin == "ego", "model.scaling_origin must be ",
-           "range_corner|ego, got '", cfg.scaling_origin, "'");
-  SW_CHECK(cfg.scf_time == "flag" || cfg.scf_time == "frame_time", "model.scf_time must be flag|frame_time, got '",
-           cfg.scf_time, "'");
   SW_CHECK(cfg.backbone.fpn_channels == cfg.embed_dims, "model.backbone.fpn_channels (", cfg.backbone.fpn_channels,
            ") must equal model.embed_dims (", cfg.embed_dims, ")");
   const int64_t d = cfg.embed_dims, n = cfg.total_queries(), r = cfg.num_refines.back();
@@ -105,7 +100,7 @@ std::vector<torch::Tensor> SparseWorldImpl::to_kernel_layout(const std::vector<t
              f.sizes(), " is not (B*T*V=", batch * t * v, ", D, H, W) with D divisible by ", g);
     const int64_t c = f.size(1) / g, h = f.size(2), w = f.size(3);
     const torch::Tensor src = f.reshape({batch, t, v, g, c, h, w}).permute({0, 1, 3, 2, 5, 6, 4});
-    if (f.is_cuda() && ops::cuda_ops_available() && f.scalar_type() != torch::kFloat) {
+    if (ops::use_cuda_kernel(backend_, f.device()) && f.scalar_type() != torch::kFloat) {
       // The CUDA sampling kernel reads float32: convert the (bf16 autocast) levels here, in the copy this layout
       // change makes anyway, instead of once per decoder layer and forecast step (each of which also kept its
       // float32 copy for backward). Same values: bf16 -> float32 is exact.
@@ -138,11 +133,17 @@ std::pair<torch::Tensor, torch::Tensor> SparseWorldImpl::initial_points(const to
   }
   const auto gm = gamma.view({b, 1, 1, 3});
   torch::Tensor p0;
-  if (cfg_.scaling_origin == "range_corner")
+  if (cfg_.scaling_origin == ScalingOrigin::kRangeCorner)
     p0 = table * gm;  // [PAPER!=CODE] scales about (-40, -40, -1) m
   else
     p0 = normalise_points(denormalise_points(table, cfg_.pc_range) * gm, cfg_.pc_range);  // paper: about the ego
   return {p0, gamma};
+}
+
+void SparseWorldImpl::set_op_backend(ops::OpBackend backend) {
+  backend_ = backend;
+  for (const auto& m : modules(/*include_self=*/false))
+    if (auto* s = m->as<SamplingImpl>()) s->set_backend(backend);
 }
 
 SparseWorldOutput SparseWorldImpl::forward(const SparseWorldInputs& in) {
@@ -156,7 +157,7 @@ SparseWorldOutput SparseWorldImpl::forward_head(const std::vector<torch::Tensor>
   const int64_t b = in.ego_state.size(0);
   SparseWorldOutput out;
   auto e = in.ego_state.view({b, 1, cfg_.ego_state_dim});
-  if (cfg_.ego_state_input == "zeroed") e = torch::zeros_like(e);  // ablation: no ego-state information
+  if (cfg_.ego_state_input == EgoStateInput::kZeroed) e = torch::zeros_like(e);  // ablation: no ego-state information
   else if (cfg_.ego_state_scale != 1.0) e = e * cfg_.ego_state_scale;  // not in the reference (1.0)
   out.ego_feat = plan_head->forward(e);
   std::tie(out.init_points, out.gamma) = initial_points(out.ego_feat);

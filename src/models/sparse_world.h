@@ -12,6 +12,7 @@
 #include "models/ego_cross_attention.h"
 #include "models/fpn.h"
 #include "models/model_config.h"
+#include "ops/op_backend.h"
 #include "models/resnet.h"
 
 namespace sw {
@@ -88,6 +89,11 @@ class SparseWorldImpl : public torch::nn::Module {
 
   const ModelConfig& config() const { return cfg_; }
 
+  /// Which implementation the ops of the forward pass run (ops/op_backend.h): kAuto (default) the CUDA kernels
+  /// for CUDA tensors, kReference the ATen references everywhere (`sparseworld bench`'s baseline rows).
+  void set_op_backend(ops::OpBackend backend);
+  ops::OpBackend op_backend() const { return backend_; }
+
   // ---- modules, named as in the reference checkpoint ----
   ResNet img_backbone{nullptr};
   FPN img_neck{nullptr};
@@ -106,6 +112,7 @@ class SparseWorldImpl : public torch::nn::Module {
   void forecast(const SparseWorldInputs& in, SparseWorldOutput& out);
 
   ModelConfig cfg_;
+  ops::OpBackend backend_ = ops::OpBackend::kAuto;
   int64_t image_h_, image_w_;
 };
 TORCH_MODULE(SparseWorld);

@@ -69,7 +69,7 @@ void SparseWorldImpl::forecast(const SparseWorldInputs& in, SparseWorldOutput& o
     const auto& add = idx[k + 1];
     qf = torch::cat({qf, x.index_select(1, idx_dev[k + 1])}, 1);
     pf = torch::cat({pf, pts_final.index_select(1, idx_dev[k + 1])}, 1).detach();
-    const double tval = cfg_.scf_time == "flag" ? 0.5 : 0.5 * static_cast<double>(k + 1);  // [compat] scf_time
+    const double tval = cfg_.scf_time == ScfTime::kFlag ? 0.5 : 0.5 * static_cast<double>(k + 1);  // [compat] scf_time
     theta = torch::cat({theta, torch::full({b, add.size(0), r, 1}, tval, x.options())}, 1);
     cur_index = torch::cat({cur_index, add});
     const int64_t m = qf.size(1);

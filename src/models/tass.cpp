@@ -229,7 +229,7 @@ std::vector<int64_t> parse_capacities(const std::string& text) {
   return caps;
 }
 
-std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>& capacities, const std::string& mode,
+std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>& capacities, SchedulingMode mode,
                          int64_t first_rows, const std::vector<int64_t>& in_use) {
   SW_CHECK(counts.defined() && counts.dim() == 2 && !counts.is_floating_point(),
            "tass show: the statistics must be an (N, T) integer matrix, got ",
@@ -252,10 +252,9 @@ std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>
     ++hist[argmax[q]];
   }
   std::vector<int64_t> stamps;
-  if (mode == "none") stamps = assign_none(n);
-  else if (mode == "manual") stamps = assign_manual(capacities);
-  else if (mode == "tass") stamps = assign_max_proportion(c, capacities);
-  else SW_THROW(ConfigError, "tass show: scheduling mode '", mode, "' is not one of {tass, none, manual}");
+  if (mode == SchedulingMode::kNone) stamps = assign_none(n);
+  else if (mode == SchedulingMode::kManual) stamps = assign_manual(capacities);
+  else stamps = assign_max_proportion(c, capacities);
   SW_CHECK(static_cast<int64_t>(stamps.size()) == n, "tass show: the capacities give ", stamps.size(),
            " stamps for ", n, " queries");
   std::vector<int64_t> got(t, 0), own(t, 0);
@@ -276,7 +275,7 @@ std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>
                   static_cast<long long>(own[k]));
     os << line;
   }
-  os << "assignment (" << mode << "): stamp counts [";
+  os << "assignment (" << choice_name(mode) << "): stamp counts [";
   for (int64_t k = 0; k < t; ++k) os << (k ? ", " : "") << got[k];
   os << "]\n";
   if (!in_use.empty()) {
@@ -318,14 +317,9 @@ TrainPhase train_phase(int64_t epoch, int64_t finetune_epoch, int64_t epochs, in
   return p;
 }
 
-TemporalScheduler::TemporalScheduler(std::string mode, std::vector<int64_t> capacities, std::string distributed,
+TemporalScheduler::TemporalScheduler(SchedulingMode mode, std::vector<int64_t> capacities, TassReduce distributed,
                                      AllReduceFn all_reduce, torch::Device device)
-    : mode_(std::move(mode)), capacities_(std::move(capacities)), distributed_(std::move(distributed)),
-      all_reduce_(std::move(all_reduce)) {
-  if (mode_ != "tass" && mode_ != "none" && mode_ != "manual")
-    SW_THROW(ConfigError, "train.scheduling: '", mode_, "' is not one of {tass, none, manual}");
-  if (distributed_ != "allreduce" && distributed_ != "per_rank")
-    SW_THROW(ConfigError, "train.tass_distributed: '", distributed_, "' is not one of {allreduce, per_rank}");
+    : mode_(mode), capacities_(std::move(capacities)), distributed_(distributed), all_reduce_(std::move(all_reduce)) {
   int64_t n = 0;
   for (int64_t c : capacities_) {
     if (c < 0) SW_THROW(ConfigError, "tass: negative capacity ", c);
@@ -349,7 +343,7 @@ void TemporalScheduler::reset() {
 }
 
 torch::Tensor TemporalScheduler::assignment_counts() const {
-  if (distributed_ == "allreduce" && all_reduce_) {
+  if (distributed_ == TassReduce::kAllreduce && all_reduce_) {
     torch::Tensor excess = counts_.clone().sub_(1);
     all_reduce_(excess);
     return excess.add_(1);
@@ -358,8 +352,8 @@ torch::Tensor TemporalScheduler::assignment_counts() const {
 }
 
 std::vector<int64_t> TemporalScheduler::assign() const {
-  if (mode_ == "none") return assign_none(num_queries());
-  if (mode_ == "manual") return assign_manual(capacities_);
+  if (mode_ == SchedulingMode::kNone) return assign_none(num_queries());
+  if (mode_ == SchedulingMode::kManual) return assign_manual(capacities_);
   return assign_max_proportion(assignment_counts(), capacities_);
 }
 

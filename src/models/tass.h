@@ -13,7 +13,26 @@
 #include <string>
 #include <vector>
 
+#include "core/choice.h"
+
 namespace sw {
+
+/// train.scheduling (docs/model.md §7; ablation): TASS, no temporal difference (every query stamp 0), or the
+/// manually specified capacities in order.
+enum class SchedulingMode { kTass, kNone, kManual };
+/// train.tass_distributed: M summed over the ranks before the assignment, or each rank's own M ([QUIRK] of the
+/// reference).
+enum class TassReduce { kAllreduce, kPerRank };
+
+template <>
+struct ChoiceNames<SchedulingMode> {
+  static constexpr Named<SchedulingMode> list[] = {
+      {SchedulingMode::kTass, "tass"}, {SchedulingMode::kNone, "none"}, {SchedulingMode::kManual, "manual"}};
+};
+template <>
+struct ChoiceNames<TassReduce> {
+  static constexpr Named<TassReduce> list[] = {{TassReduce::kAllreduce, "allreduce"}, {TassReduce::kPerRank, "per_rank"}};
+};
 
 /// Occ3D classes the reference calls "static": 0 others, 1 barrier, 11..16 (docs/model.md §0).
 bool is_static_class(int64_t label);
@@ -79,7 +98,7 @@ std::vector<int64_t> parse_capacities(const std::string& text);
 ///   rows (query, counts, argmax, stamp). `in_use` (may be empty) are the stamps stored with the matrix
 ///   (a training checkpoint's meta/stamps); when given, the number of queries where they differ from the
 ///   recomputed assignment is reported. counts: (N, T) integer; capacities: T values summing to N.
-std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>& capacities, const std::string& mode,
+std::string tass_summary(const torch::Tensor& counts, const std::vector<int64_t>& capacities, SchedulingMode mode,
                          int64_t first_rows = 10, const std::vector<int64_t>& in_use = {});
 
 /// What the epoch logic switches (docs/model.md §7.4, §8.3, §8.4).
@@ -106,17 +125,18 @@ class TemporalScheduler {
   /// In-place sum of a tensor over all ranks (e.g. a NCCL all-reduce supplied by the trainer).
   using AllReduceFn = std::function<void(torch::Tensor&)>;
 
-  /// mode: "tass", "none" or "manual" (train.scheduling); capacities [N_0, n_1..n_F];
-  /// distributed: "allreduce" or "per_rank" (train.tass_distributed); all_reduce may be empty (one process).
-  TemporalScheduler(std::string mode, std::vector<int64_t> capacities, std::string distributed = "allreduce",
-                    AllReduceFn all_reduce = {}, torch::Device device = torch::kCPU);
+  /// mode: train.scheduling; capacities [N_0, n_1..n_F]; distributed: train.tass_distributed; all_reduce may
+  /// be empty (one process).
+  TemporalScheduler(SchedulingMode mode, std::vector<int64_t> capacities,
+                    TassReduce distributed = TassReduce::kAllreduce, AllReduceFn all_reduce = {},
+                    torch::Device device = torch::kCPU);
 
   /// This rank's M (N, F+1) int64; register it as a buffer to save it in checkpoints (shares storage).
   torch::Tensor& counts() { return counts_; }
   /// Rebind M (e.g. to the buffer a checkpoint loader replaced); must be (N, F+1) int64 with N = sum(capacities).
   void set_counts(torch::Tensor counts);
   const std::vector<int64_t>& capacities() const { return capacities_; }
-  const std::string& mode() const { return mode_; }
+  SchedulingMode mode() const { return mode_; }
   int64_t num_queries() const { return counts_.size(0); }
 
   void reset();  ///< M <- ones (start of every pretraining epoch)
@@ -131,9 +151,9 @@ class TemporalScheduler {
   std::vector<int64_t> assign() const;
 
  private:
-  std::string mode_;
+  SchedulingMode mode_;
   std::vector<int64_t> capacities_;
-  std::string distributed_;
+  TassReduce distributed_;
   AllReduceFn all_reduce_;
   torch::Tensor counts_;
 };

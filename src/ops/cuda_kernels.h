@@ -1,6 +1,6 @@
 // Plain CUDA kernels (no LibTorch headers) with host launchers; the ATen glue that checks tensors and picks
 // streams lives in *_cuda_glue.cpp (CUDA builds only). Every kernel has an ATen/CPU reference it is tested
-// against: msmv_sampling.h (sampling), losses/nearest_neighbor.h (matching).
+// against: msmv_sampling.h (sampling), ops/nearest_neighbor.h (matching).
 #pragma once
 #include <cstdint>
 

@@ -1,7 +1,5 @@
 #include "ops/cuda_ops.h"
 
-#include <atomic>
-
 #include "core/error.h"
 
 #ifdef SW_WITH_CUDA
@@ -13,19 +11,8 @@
 
 namespace sw::ops {
 
-namespace {
-std::atomic<bool> g_kernels_enabled{true};
-std::atomic<bool> g_nn_grid_enabled{true};
-}  // namespace
-
-void set_cuda_nn_grid_enabled(bool enabled) { g_nn_grid_enabled = enabled; }
-bool cuda_nn_grid_enabled() { return g_nn_grid_enabled.load(); }
-
-void set_cuda_kernels_enabled(bool enabled) { g_kernels_enabled = enabled; }
-bool cuda_kernels_enabled() { return g_kernels_enabled.load(); }
-
 #ifdef SW_WITH_CUDA
-bool cuda_ops_available() { return cuda_kernels_enabled(); }
+bool cuda_kernels_compiled() { return true; }
 
 namespace {
 
@@ -186,7 +173,7 @@ torch::Tensor voxelize_cuda(const torch::Tensor& logits, const torch::Tensor& po
   return labels;
 }
 #else
-bool cuda_ops_available() { return false; }
+bool cuda_kernels_compiled() { return false; }
 torch::Tensor voxelize_cuda(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&, const VoxelizeParams&) {
   SW_THROW(Error, "voxelize_cuda: this build has no CUDA kernels");
 }

@@ -1,20 +1,15 @@
 // LibTorch entry points of the CUDA kernels (ops/cuda_kernels.h). In builds without CUDA they exist but
-// cuda_ops_available() is false and calling them throws; callers fall back to the ATen references.
+// ops::cuda_kernels_compiled() is false and calling them throws. Callers go through each op's dispatch point
+// (ops::msmv_sampling, nearest_neighbor, voxelize_occupancy), which picks the kernel or the reference.
 #pragma once
 #include <torch/torch.h>
 
 #include <array>
 #include <vector>
 
+#include "ops/op_backend.h"
+
 namespace sw::ops {
-
-/// True when this build has the CUDA kernels and they are enabled (set_cuda_kernels_enabled).
-bool cuda_ops_available();
-
-/// Process-wide switch (default on): off makes every caller take its ATen reference path, e.g. for the
-/// side-by-side baseline of `sparseworld bench`. Thread-safe.
-void set_cuda_kernels_enabled(bool enabled);
-bool cuda_kernels_enabled();
 
 /// Same contract as msmv_sampling() (ops/msmv_sampling.h) for float32 CUDA tensors; differentiable with
 /// respect to feats, the u/v location channels and the weights (custom backward kernel).
@@ -28,11 +23,6 @@ std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_cuda(const torch::Tenso
 /// algorithm, built and queried on the device without a host sync); work per query follows the local density
 /// instead of M. Requires M < 2^31.
 std::pair<torch::Tensor, torch::Tensor> nearest_neighbor_grid_cuda(const torch::Tensor& query, const torch::Tensor& ref);
-
-/// Process-wide switch (default on) for losses/nearest_neighbor.h's choice of the grid search over the
-/// brute-force kernel for large CUDA sets; off = brute force, e.g. for the benchmark's side-by-side row.
-void set_cuda_nn_grid_enabled(bool enabled);
-bool cuda_nn_grid_enabled();
 
 /// Constants of voxelize_cuda(), as eval/voxelize.h's VoxelizeOptions holds them (the ops library does not
 /// depend on eval).

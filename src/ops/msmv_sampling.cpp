@@ -1,6 +1,7 @@
 #include "ops/msmv_sampling.h"
 
 #include "core/error.h"
+#include "ops/cuda_ops.h"
 
 namespace sw::ops {
 
@@ -51,7 +52,17 @@ torch::Tensor msmv_bilinear_level(const torch::Tensor& feat, const torch::Tensor
 }
 
 torch::Tensor msmv_sampling(const std::vector<torch::Tensor>& feats, const torch::Tensor& locations,
-                            const torch::Tensor& weights) {
+                            const torch::Tensor& weights, OpBackend backend) {
+  if (use_cuda_kernel(backend, locations.device())) {
+    std::vector<torch::Tensor> f32;
+    for (const auto& f : feats) f32.push_back(f.scalar_type() == torch::kFloat ? f : f.to(torch::kFloat));
+    return msmv_sampling_cuda(f32, locations.to(torch::kFloat), weights.to(torch::kFloat));
+  }
+  return msmv_sampling_reference(feats, locations, weights);
+}
+
+torch::Tensor msmv_sampling_reference(const std::vector<torch::Tensor>& feats, const torch::Tensor& locations,
+                                      const torch::Tensor& weights) {
   SW_CHECK(!feats.empty(), "msmv_sampling: no feature levels");
   SW_CHECK(weights.dim() == 4 && weights.size(3) == static_cast<int64_t>(feats.size()),
            "msmv_sampling: weights must be (Bk, Q, P, L=", feats.size(), "), got ", weights.sizes());

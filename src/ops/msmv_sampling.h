@@ -7,6 +7,8 @@
 
 #include <vector>
 
+#include "ops/op_backend.h"
+
 namespace sw::ops {
 
 /// For every (b, q, c, p):
@@ -22,8 +24,13 @@ namespace sw::ops {
 ///                   (align_corners mapping x = u * (W_l - 1)).
 /// @param weights    (Bk, Q, P, L): level weights, paired with the location of the same flat index.
 /// @return           (Bk, Q, C, P), same dtype as the features.
+/// The one dispatch point: with ops::use_cuda_kernel(backend, device) the fused kernel (ops::msmv_sampling_cuda;
+/// it reads and accumulates float32, so other dtypes are cast and the output is float32), else the reference.
 torch::Tensor msmv_sampling(const std::vector<torch::Tensor>& feats, const torch::Tensor& locations,
-                            const torch::Tensor& weights);
+                            const torch::Tensor& weights, OpBackend backend = OpBackend::kAuto);
+/// The ATen reference itself (any device and dtype).
+torch::Tensor msmv_sampling_reference(const std::vector<torch::Tensor>& feats, const torch::Tensor& locations,
+                                      const torch::Tensor& weights);
 
 /// One level of the above without the level weight: (Bk, Q, P, C). Exposed for tests and for a
 /// per-level fused path.

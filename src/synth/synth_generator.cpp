@@ -26,6 +26,7 @@
 #include "core/strings.h"
 #include "io/files.h"
 #include "io/json.h"
+#include "io/json_writer.h"
 #include "synth/synth_io.h"
 
 namespace sw::synth {
@@ -61,17 +62,23 @@ std::string quat_json(const Mat3& R) {
 
 std::string str_json(const std::string& s) { return json::quote(s); }
 
-/// Accumulates the records of one table as a JSON array, one record a line.
-struct Table {
-  std::string body;
-  size_t count = 0;
+/// Accumulates the records of one table as a JSON array, one record a line; each field is (key, its JSON value).
+class Table {
+ public:
+  Table() { w_.begin_array(json::Writer::Layout::kLines); }
   void add(const std::vector<std::pair<std::string, std::string>>& fields) {
-    body += count++ ? ",\n{" : "\n{";
-    for (size_t k = 0; k < fields.size(); ++k)
-      body += (k ? ", \"" : "\"") + fields[k].first + "\": " + fields[k].second;
-    body += "}";
+    w_.begin_object(json::Writer::Layout::kInline);
+    for (const auto& [key, value] : fields) w_.key(key).raw(value);
+    w_.end_object();
   }
-  std::string text() const { return "[" + body + (count ? "\n]\n" : "]\n"); }
+  /// The table's text so far (the array closed on a copy).
+  std::string text() const {
+    json::Writer w = w_;
+    return w.end_array().str();
+  }
+
+ private:
+  json::Writer w_;
 };
 
 std::string scene_name(int scene) {

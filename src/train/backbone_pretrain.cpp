@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "io/json_writer.h"
 #include "core/error.h"
 #include "data/dataset.h"
 #include "data/image.h"
@@ -153,16 +154,14 @@ std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug
 }
 
 std::string BackbonePretrainReport::json() const {
-  std::ostringstream o;
-  o.precision(6);
-  o << "{\"steps\": " << steps << ", \"train_images\": " << train_images << ", \"val_images\": " << val_images
-    << ", \"seconds\": " << seconds << ", \"first_loss\": " << first_loss << ", \"last_loss\": " << last_loss
-    << ", \"val_pixel_accuracy\": " << val_pixel_accuracy << ", \"val_majority_share\": " << val_majority_share
-    << ", \"val_miou\": " << val_miou << ", \"val_class_iou\": [";
-  for (size_t c = 0; c < val_class_iou.size(); ++c)
-    o << (c ? ", " : "") << (std::isnan(val_class_iou[c]) ? std::string("null") : std::to_string(val_class_iou[c]));
-  o << "]}";
-  return o.str();
+  json::Writer w;
+  w.begin_object(json::Writer::Layout::kInline).member("steps", steps).member("train_images", train_images);
+  w.member("val_images", val_images).key("seconds").number(seconds, 6).key("first_loss").number(first_loss, 6);
+  w.key("last_loss").number(last_loss, 6).key("val_pixel_accuracy").number(val_pixel_accuracy, 6);
+  w.key("val_majority_share").number(val_majority_share, 6).key("val_miou").number(val_miou, 6);
+  w.key("val_class_iou").begin_array();
+  for (const double iou : val_class_iou) w.number(iou, 6);
+  return w.end_array().end_object().str();
 }
 
 namespace {
@@ -235,7 +234,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   std::vector<torch::Tensor> params = net->parameters();
   for (auto& p : head->parameters()) params.push_back(p);
   MultiTensorAdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay),
-                         parse_optimizer_impl(cfg.train.optimizer_impl, "train.optimizer_impl"));
+                         cfg.train.optimizer_impl);
 
   const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
   const int gh = (in_h + 3) / 4, gw = (in_w + 3) / 4;  // the C2 grid (stride 4, rounded up as the convolutions)

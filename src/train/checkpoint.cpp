@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/strings.h"
 #include "io/json.h"
+#include "io/json_writer.h"
 #include "io/atomic_file.h"
 #include "train/evaluator.h"
 
@@ -139,12 +140,11 @@ bool CheckpointManager::update_best(int64_t epoch, const std::string& metric, do
     if (!better) return false;
   }
   publish_alias(epoch_path(epoch), best_path(), /*symbolic=*/false);
-  write_text_atomically(fs::path(dir_) / "best.json",
-                        "{\"metric\": " + json::quote(metric) + ", \"value\": " + format_double(value) +
-                            ", \"unit\": " + json::quote(eval_metric_unit(metric)) +
-                            ", \"higher_is_better\": " + (higher_is_better ? "true" : "false") +
-                            ", \"epoch\": " + std::to_string(epoch) + ", \"checkpoint\": " +
-                            json::quote(fs::path(epoch_path(epoch)).filename().string()) + "}\n");
+  json::Writer w;
+  w.begin_object(json::Writer::Layout::kInline).member("metric", metric).key("value").number(value);
+  w.member("unit", eval_metric_unit(metric)).member("higher_is_better", higher_is_better).member("epoch", epoch);
+  w.member("checkpoint", fs::path(epoch_path(epoch)).filename().string());
+  write_text_atomically(fs::path(dir_) / "best.json", w.end_object().str() + "\n");
   return true;
 }
 

@@ -12,7 +12,7 @@
 
 #include "core/error.h"
 #include "data/dataset.h"
-#include "io/json.h"
+#include "io/json_writer.h"
 #include "io/npz.h"
 #include "data/occ_gt.h"
 #include "data/nuscenes_tables.h"
@@ -21,7 +21,7 @@
 #include "eval/plan_eval.h"
 #include "eval/score_diagnostics.h"
 #include "eval/voxelize.h"
-#include "losses/nearest_neighbor.h"
+#include "ops/nearest_neighbor.h"
 #include "models/point_coder.h"
 #include "train/progress.h"
 #include "models/tass.h"
@@ -30,14 +30,6 @@ namespace sw {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os.precision(10);
-  os << v;
-  return os.str();
-}
 
 /// The sample's lidar2ego (LIDAR_TOP -> ego) from its float32 ego2lidar, inverted in double.
 Eigen::Matrix4d lidar2ego_of(const torch::Tensor& ego2lidar) {
@@ -96,10 +88,10 @@ double eval_metric_in_report_units(const std::string& key, double value) {
 }
 
 void check_model_eval_config(const Config& cfg) {
-  if (cfg.eval.mask != "none")
-    SW_THROW(ConfigError, "config key 'eval.mask': '", cfg.eval.mask, "' is not applied by model evaluation, which "
+  if (cfg.eval.mask != VisibilityMask::kNone)
+    SW_THROW(ConfigError, "config key 'eval.mask': '", choice_name(cfg.eval.mask), "' is not applied by model evaluation, which "
              "scores without a visibility mask (the paper's protocol); for masked scores save the predictions "
-             "(eval --save-predictions) and run eval-occ --mask ", cfg.eval.mask);
+             "(eval --save-predictions) and run eval-occ --mask ", choice_name(cfg.eval.mask));
 }
 
 namespace {
@@ -334,7 +326,7 @@ void EvalRun::write_reports(EvalSummary& sum) const {
   if (opts_.out_dir.empty()) return;
   const fs::path out(opts_.out_dir);
   fs::create_directories(out);
-  ReportInfo info{occ_protocol("none"), split_ + " (" + std::to_string(n_) + " samples)", config_hash(cfg_),
+  ReportInfo info{occ_protocol(VisibilityMask::kNone), split_ + " (" + std::to_string(n_) + " samples)", config_hash(cfg_),
                   opts_.checkpoint_name};
   const auto baselines = occ_standard_baselines(ev_, copy_baseline_);
   std::ofstream(out / "forecast_table.md") << occ_table_markdown(ev_, info, baselines);
@@ -344,23 +336,16 @@ void EvalRun::write_reports(EvalSummary& sum) const {
   std::ofstream(out / "planning_table.md") << plan_table_markdown(plan_->result, pinfo);
   std::ofstream(out / "planning_table.csv") << plan_table_csv(plan_->result, pinfo);
   sum.metrics_json_path = (out / "metrics.json").string();
-  std::ofstream js(sum.metrics_json_path);
-  js << "{\n  \"protocol\": " << json::quote(info.protocol) << ",\n  \"split\": " << json::quote(split_)
-     << ",\n  \"num_samples\": " << n_ << ",\n  \"config_hash\": " << json::quote(info.config_hash)
-     << ",\n  \"checkpoint\": " << json::quote(opts_.checkpoint_name) << ",\n  \"units\": {";
+  json::Writer w;
+  w.begin_object().member("protocol", info.protocol).member("split", split_).member("num_samples", n_);
+  w.member("config_hash", info.config_hash).member("checkpoint", opts_.checkpoint_name);
   // every value in the unit named for its key (scores and shares in percent, as the tables print them)
-  bool first = true;
-  for (const auto& [k, v] : sum.scalars) {
-    js << (first ? "\n" : ",\n") << "    " << json::quote(k) << ": " << json::quote(eval_metric_unit(k));
-    first = false;
-  }
-  js << "\n  },\n  \"metrics\": {";
-  first = true;
-  for (const auto& [k, v] : sum.scalars) {
-    js << (first ? "\n" : ",\n") << "    " << json::quote(k) << ": " << json_number(eval_metric_in_report_units(k, v));
-    first = false;
-  }
-  js << "\n  },\n  \"planning\": " << plan_result_json(*plan_) << "\n}\n";
+  w.key("units").begin_object();
+  for (const auto& [k, v] : sum.scalars) w.member(k, eval_metric_unit(k));
+  w.end_object().key("metrics").begin_object();
+  for (const auto& [k, v] : sum.scalars) w.key(k).number(eval_metric_in_report_units(k, v), 10);
+  w.end_object().key("planning").raw(plan_result_json(*plan_)).end_object();
+  std::ofstream(sum.metrics_json_path) << w.str();
 }
 
 void EvalRun::log_summary(const EvalSummary& summary) const {

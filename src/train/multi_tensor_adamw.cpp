@@ -29,13 +29,6 @@ bool resolve(OptimizerImpl impl, const torch::Tensor& first) {
 
 }  // namespace
 
-OptimizerImpl parse_optimizer_impl(const std::string& value, const std::string& key) {
-  if (value == "auto") return OptimizerImpl::kAuto;
-  if (value == "multi_tensor") return OptimizerImpl::kMultiTensor;
-  if (value == "per_tensor") return OptimizerImpl::kPerTensor;
-  SW_THROW(ConfigError, key, ": '", value, "' is not one of auto, multi_tensor, per_tensor");
-}
-
 MultiTensorAdamW::MultiTensorAdamW(std::vector<torch::optim::OptimizerParamGroup> groups,
                                    torch::optim::AdamWOptions defaults, OptimizerImpl impl)
     : torch::optim::AdamW(groups, defaults), impl_(impl) {

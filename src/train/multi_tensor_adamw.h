@@ -12,14 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "config/train_modes.h"  // OptimizerImpl: which implementation runs
+
 namespace sw {
-
-/// Which implementation runs: auto = multi-tensor when the parameters live on CUDA, LibTorch's per-tensor loop
-/// otherwise (on the CPU the two are the same operations; the per-tensor loop needs no temporaries).
-enum class OptimizerImpl { kAuto, kMultiTensor, kPerTensor };
-
-/// "auto" | "multi_tensor" | "per_tensor"; anything else is a ConfigError naming `key` and the value.
-OptimizerImpl parse_optimizer_impl(const std::string& value, const std::string& key);
 
 /// torch::optim::AdamW whose step() uses the multi-tensor path (same update, same state).
 /// Per parameter and group, exactly LibTorch 1.13's AdamW: decoupled decay p *= 1 - lr * wd; m = b1 m + (1 - b1) g;

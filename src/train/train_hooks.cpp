@@ -9,6 +9,7 @@
 
 #include "core/strings.h"
 #include "io/json.h"
+#include "io/json_writer.h"
 #include "io/tensorboard.h"
 #include "train/evaluator.h"
 #include "train/progress.h"
@@ -27,19 +28,17 @@ class JsonlLog {
   void write(const std::string& kind, int64_t step, int64_t epoch, const std::map<std::string, double>& values,
              const std::map<std::string, std::string>& texts = {},
              const std::map<std::string, std::string>& units = {}) {
-    out_ << "{\"kind\":" << json::quote(kind) << ",\"step\":" << step << ",\"epoch\":" << epoch;
-    for (const auto& [k, v] : texts) out_ << "," << json::quote(k) << ":" << json::quote(v);
+    using Layout = json::Writer::Layout;
+    json::Writer w;
+    w.begin_object(Layout::kCompact).member("kind", kind).member("step", step).member("epoch", epoch);
+    for (const auto& [k, v] : texts) w.member(k, v);
     if (!units.empty()) {
-      out_ << ",\"units\":{";
-      bool first = true;
-      for (const auto& [k, u] : units) {
-        out_ << (first ? "" : ",") << json::quote(k) << ":" << json::quote(u);
-        first = false;
-      }
-      out_ << "}";
+      w.key("units").begin_object();
+      for (const auto& [k, u] : units) w.member(k, u);
+      w.end_object();
     }
-    for (const auto& [k, v] : values) out_ << "," << json::quote(k) << ":" << (std::isfinite(v) ? format_double(v) : "null");
-    out_ << "}\n";
+    for (const auto& [k, v] : values) w.key(k).number(v);
+    out_ << w.end_object().str() << "\n";
     out_.flush();
   }
 
@@ -50,8 +49,6 @@ class JsonlLog {
 bool eval_epoch(const Config& cfg, int64_t epoch) {  // epoch 0-based
   return cfg.train.eval_interval > 0 && ((epoch + 1) % cfg.train.eval_interval == 0 || epoch + 1 == cfg.train.epochs);
 }
-
-bool tracks_best(const Config& cfg) { return cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty(); }
 
 class TassHook final : public TrainHook {
  public:
@@ -147,7 +144,7 @@ class CheckpointHook final : public TrainHook {
     const int64_t done = st.epoch + 1;
     // an evaluated epoch keeps its checkpoint when best.pt may become it
     if (done % cfg.train.checkpoint_interval == 0 || done == cfg.train.epochs ||
-        (eval_epoch(cfg, st.epoch) && tracks_best(cfg))) {
+        (eval_epoch(cfg, st.epoch) && keeps_best_checkpoint(cfg))) {
       s.save(st, done, 0, s.ckpts.epoch_path(done));
       if (s.main_rank) s.ckpts.on_saved(done);
     }
@@ -199,7 +196,7 @@ void EvalHook::evaluate(TrainSession& s, LoopState& st, const torch::Tensor& m) 
   for (auto& [k, v] : vals) logs_->tb->add_scalar(k, v, st.global_step);
   logs_->tb->flush();
   logs_->jsonl->write("eval", st.global_step, st.epoch + 1, vals, {}, units);
-  if (tracks_best(cfg)) update_best(s, st.epoch + 1, es);
+  if (keeps_best_checkpoint(cfg)) update_best(s, st.epoch + 1, es);
   s.model->train();
 }
 

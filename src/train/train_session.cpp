@@ -60,7 +60,7 @@ LoaderOptions loader_options(const Config& cfg, const DistEnv& env, const torch:
   lo.num_workers = static_cast<int>(cfg.data.num_workers);
   lo.prefetch = static_cast<int>(cfg.data.prefetch);
   lo.drop_last = true;
-  lo.skip_corrupt = cfg.data.on_corrupt_image == "skip";
+  lo.skip_corrupt = cfg.data.on_corrupt_image == CorruptImagePolicy::kSkip;
   lo.build_gt_points = true;         // the losses' GT point sets off the training thread
   lo.pin_memory = device.is_cuda();  // asynchronous host-to-device copies
   lo.pin_device = device.is_cuda() && device.has_index() ? device.index() : 0;
@@ -127,7 +127,7 @@ TrainSession::TrainSession(const Config& c, const TrainOptions& o, const DistEnv
       ckpts((work / "checkpoints").string(), c.train.keep_last) {
   if (device.is_cuda()) torch::cuda::manual_seed_all(static_cast<uint64_t>(cfg.seed));
   collective = make_collective(env, device);
-  SW_CHECK(cfg.train.precision == "fp32" || device.is_cuda(), "train.precision=", cfg.train.precision,
+  SW_CHECK(cfg.train.precision == Precision::kFp32 || device.is_cuda(), "train.precision=", choice_name(cfg.train.precision),
            " needs a CUDA device (running on ", device.str(), ")");
 }
 
@@ -148,7 +148,7 @@ void TrainSession::start(ResumePlan& resume, LoopState& state) {
     SW_CHECK_DATA(fs::exists(cfg.model.backbone.pretrained), "model.backbone.pretrained: file '",
                   cfg.model.backbone.pretrained, "' does not exist");
   if (cfg.train.eval_interval > 0) check_model_eval_config(cfg);
-  if (cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty()) best_metric_higher_is_better(cfg);
+  if (keeps_best_checkpoint(cfg)) best_metric_higher_is_better(cfg);
 
   // ---- the run folder and the data ----------------------------------------------------------------------
   if (main_rank) {  // before the loader: its threads are joined before the sink goes
@@ -181,7 +181,7 @@ void TrainSession::build_model_and_optimizer() {
                              parse_mult_rules(cfg.train.decay_mult, "train.decay_mult"), cfg.train.lr,
                              cfg.train.weight_decay);
   if (groups.groups.size() > 1 && main_rank) spdlog::info("parameter groups: {}", groups.summary());
-  optim_impl = parse_optimizer_impl(cfg.train.optimizer_impl, "train.optimizer_impl");
+  optim_impl = cfg.train.optimizer_impl;
   optimizer = std::make_unique<MultiTensorAdamW>(
       groups.groups, torch::optim::AdamWOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay), optim_impl);
   if (main_rank)
@@ -212,7 +212,7 @@ void TrainSession::restore(ResumePlan& resume, LoopState& state) {
   r.load_optimizer("optim", *optimizer);
   // the checkpoint holds the global M (see save); with allreduce statistics rank 0 continues from it and
   // the other ranks from ones, so that the next all-reduce (sum of M - 1, plus 1) gives it back exactly
-  if (env.enabled() && cfg.train.tass_distributed == "allreduce" && env.rank != 0) sched->reset();
+  if (env.enabled() && cfg.train.tass_distributed == TassReduce::kAllreduce && env.rank != 0) sched->reset();
   else sched->counts().copy_(r.tensor("meta/tass_counts"));
   compat::set_cpu_rng_state(r.tensor("meta/rng_cpu"));
   if (resume.start_iter > 0) {
@@ -274,7 +274,7 @@ bool TrainSession::step(const LoopState& state, std::map<std::string, double>& t
     const SparseWorldInputs in = train_step_inputs(dev, stamps, state.phase);
     LossTerms loss;
     {
-      compat::CudaAutocast autocast(cfg.train.precision == "bf16", at::kBFloat16);
+      compat::CudaAutocast autocast(cfg.train.precision == Precision::kBf16, at::kBFloat16);
       SparseWorldOutput out = model->forward(in);
       loss = sparse_world_loss(out, batch, gt, stamps, state.phase, cfg.model, loss_opts, cfg.train.loss.traj_weight,
                                &tass, &normalizer);

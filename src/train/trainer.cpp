@@ -54,6 +54,10 @@ bool best_metric_higher_is_better(const Config& cfg) {
   return static_cast<size_t>(it - valid.begin()) < occupancy_scores;
 }
 
+bool keeps_best_checkpoint(const Config& cfg) {
+  return cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty();
+}
+
 std::string describe_result(const TrainResult& r) {
   std::ostringstream os;
   const std::string last = r.last_checkpoint.empty() ? std::string("none") : r.last_checkpoint;
@@ -139,7 +143,7 @@ bool run_epoch(TrainSession& s, LoopState& st, const std::vector<std::shared_ptr
 TrainResult train(const Config& cfg, const TrainOptions& opts) {
   TrainSession s(cfg, opts, DistEnv::from_env());
   ResumePlan resume = plan_resume(cfg, opts, s.ckpts);
-  const bool track_best = cfg.train.eval_interval > 0 && !cfg.train.best_metric.empty();
+  const bool track_best = keeps_best_checkpoint(cfg);
   const auto best_of = [&](TrainResult& r) {
     if (track_best && s.main_rank && fs::exists(s.ckpts.best_path())) r.best_checkpoint = s.ckpts.best_path();
   };

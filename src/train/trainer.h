@@ -52,6 +52,10 @@ std::string describe_result(const TrainResult& r);
 /// evaluate that scalar (see sparseworld eval's metrics.json).
 bool best_metric_higher_is_better(const Config& cfg);
 
+/// Whether the run keeps best.pt: periodic evaluation is on (train.eval_interval > 0) and train.best_metric
+/// names the score to rank the evaluations by.
+bool keeps_best_checkpoint(const Config& cfg);
+
 /// Configuration keys that may differ between a checkpoint and a resumed run without --allow-config-change.
 bool config_change_allowed_on_resume(const std::string& dotted_key);
 

@@ -51,7 +51,6 @@ TEST(LoaderBench, TimesWholeEpochsAndReportsBothResizePaths) {
   for (const char* k : {"\"samples_per_cpu_second\"", "\"vector_resize\"", "\"decode_resize_ms_per_image_scalar\"",
                         "\"decode_resize_ms_per_image_vector\"", "\"photometric_ms_per_image\""})
     EXPECT_NE(a.json.find(k), std::string::npos) << k << " missing in\n" << a.json;
-  EXPECT_TRUE(vector_resize_active() || !__builtin_cpu_supports("avx2")) << "the bench left the vector passes off";
   // the GT point sets timed both ways on the first sample, and the labels.npz read
   EXPECT_FALSE(a.r.reference_gt);
   EXPECT_GT(a.r.gt_points_ms_reference, 0);
@@ -72,7 +71,6 @@ TEST(LoaderBench, TimesWholeEpochsAndReportsBothResizePaths) {
   EXPECT_FALSE(s.r.gt_points);
   EXPECT_NE(s.json.find("\"vector_resize\": false"), std::string::npos) << s.json;
   EXPECT_EQ(s.json.find("photometric_ms_per_image"), std::string::npos);  // no jitter in the test transform
-  EXPECT_TRUE(vector_resize_active() || !__builtin_cpu_supports("avx2")) << "the switch was not restored";
 }
 
 }  // namespace

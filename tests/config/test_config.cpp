@@ -22,7 +22,7 @@ TEST(Config, DefaultsArePaperMainConfig) {
   EXPECT_DOUBLE_EQ(c.train.lr, 2e-4);
   EXPECT_EQ(c.train.epochs, 64);
   EXPECT_EQ(c.seed, 17);
-  EXPECT_EQ(c.model.level_weight_pairing, "reference");
+  EXPECT_EQ(c.model.level_weight_pairing, LevelWeightPairing::kReference);
 }
 
 TEST(Config, BaseInheritanceDeepMergeLaterWins) {
@@ -230,8 +230,8 @@ TEST(Config, OverlaysStackOnTopOfAFullConfig) {
     }
   }
   Config paper = load_config(std::vector<std::string>{dir + "sparseworld_r50_704x256.yaml", dir + "variants/paper.yaml"});
-  EXPECT_EQ(paper.model.level_weight_pairing, "paper");
-  EXPECT_EQ(paper.train.loss.chamfer, "squared_l2");
+  EXPECT_EQ(paper.model.level_weight_pairing, LevelWeightPairing::kPaper);
+  EXPECT_EQ(paper.train.loss.chamfer, PointLoss::kSquaredL2);
   EXPECT_EQ(paper.model.num_query, 720);  // untouched keys keep the base value
   Config abl = load_config(std::vector<std::string>{dir + "tiny.yaml", dir + "ablations/no_adaptive_scaling.yaml"});
   EXPECT_FALSE(abl.model.adaptive_scaling);

@@ -73,7 +73,7 @@ TEST(Dataset, SplitsAndGtLoading) {
   std::string row = "s5";
   for (int i = 0; i < 21; ++i) row += " " + std::to_string(i);
   sw::test::write_file(d / "es.txt", row + "\n");
-  cfg.ego_state = "table";
+  cfg.ego_state = EgoStateSource::kTable;
   cfg.ego_state_table = d / "es.txt";
   OccDataset tiny(t, cfg, {3, 6}, "all", false);
   tiny.options().load_images = false;

@@ -62,7 +62,7 @@ struct Tree {
 
 TEST(EvalOcc, ScoresTreeWithAndWithoutMask) {
   Tree t;
-  auto r = sw::evaluate_occ_dir(t.pred, t.gt, "none");
+  auto r = sw::evaluate_occ_dir(t.pred, t.gt, sw::VisibilityMask::kNone);
   EXPECT_EQ(r.confusion.num_samples(), 1);
   EXPECT_EQ(r.num_gt, 2);
   EXPECT_EQ(r.num_pred, 1);
@@ -70,11 +70,11 @@ TEST(EvalOcc, ScoresTreeWithAndWithoutMask) {
   EXPECT_DOUBLE_EQ(r.confusion.miou(), 0.5);
   EXPECT_DOUBLE_EQ(r.confusion.geometric_iou(), 0.5);
   EXPECT_EQ(r.confusion.at(17, 17), kV - 2);
-  auto c = sw::evaluate_occ_dir(t.pred, t.gt, "camera");
+  auto c = sw::evaluate_occ_dir(t.pred, t.gt, sw::VisibilityMask::kCamera);
   EXPECT_DOUBLE_EQ(c.confusion.miou(), 1.0);
   EXPECT_EQ(c.confusion.at(17, 17), kV - 2);  // (0,0,1) not counted
   EXPECT_EQ(c.confusion.at(4, 17), 0);
-  auto l = sw::evaluate_occ_dir(t.pred, t.gt, "lidar");
+  auto l = sw::evaluate_occ_dir(t.pred, t.gt, sw::VisibilityMask::kLidar);
   EXPECT_DOUBLE_EQ(l.confusion.miou(), 0.5);
   const std::string js = sw::occ_result_json(r);
   EXPECT_NE(js.find("\"miou\": 50"), std::string::npos) << js;
@@ -290,11 +290,11 @@ TEST(EvalOcc, RealOcc3DFrameAgainstItself) {
   TempDir dir;
   const sw::Occ3DLabels gt = sw::read_occ3d_labels(labels);
   write_pred(dir / ("pred/" + token + ".npz"), gt.semantics);
-  for (const char* mask : {"none", "camera", "lidar"}) {
+  for (const sw::VisibilityMask mask : {sw::VisibilityMask::kNone, sw::VisibilityMask::kCamera, sw::VisibilityMask::kLidar}) {
     auto r = sw::evaluate_occ_dir(dir / "pred", gt_root, mask);
     EXPECT_EQ(r.confusion.num_samples(), 1);
-    EXPECT_DOUBLE_EQ(100 * r.confusion.miou(), 100.0) << mask;
-    EXPECT_DOUBLE_EQ(100 * r.confusion.geometric_iou(), 100.0) << mask;
+    EXPECT_DOUBLE_EQ(100 * r.confusion.miou(), 100.0) << sw::choice_name(mask);
+    EXPECT_DOUBLE_EQ(100 * r.confusion.geometric_iou(), 100.0) << sw::choice_name(mask);
   }
   // a real frame has several classes and many free voxels; an all-free prediction scores IoU 0
   auto none = sw::evaluate_occ_dir(dir / "pred", gt_root);

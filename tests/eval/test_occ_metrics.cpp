@@ -128,7 +128,7 @@ TEST(OccMetrics, ForecastHorizonsAndAverage) {
   EXPECT_THROW(ev.add(1, labels({4}), labels({4})), sw::Error);
   EXPECT_THROW(sw::ForecastOccEvaluator({0, 2, 2}), sw::Error);
 
-  sw::ReportInfo info{sw::occ_protocol("none"), "val", "abc123", "ckpt.pt"};
+  sw::ReportInfo info{sw::occ_protocol(sw::VisibilityMask::kNone), "val", "abc123", "ckpt.pt"};
   const std::string md = sw::occ_table_markdown(ev, info);
   EXPECT_NE(md.find("Occ3D-nuScenes, no visibility mask, 17-class mIoU"), std::string::npos) << md;
   EXPECT_NE(md.find("| metric (%) | 0 s | 1 s | 2 s | 3 s | Avg. |"), std::string::npos) << md;
@@ -143,7 +143,7 @@ TEST(OccMetrics, ForecastHorizonsAndAverage) {
   EXPECT_NE(csv.find("\nmetric,0s,1s,2s,3s,avg\nmIoU,100.00,100.00,50.00,0.00,50.00\n"), std::string::npos) << csv;
   EXPECT_NE(csv.find("iou_car,100.00,100.00,50.00,0.00,50.00\n"), std::string::npos) << csv;
   EXPECT_EQ(csv.rfind("# protocol: Occ3D-nuScenes", 0), 0u) << csv;
-  EXPECT_NE(sw::occ_protocol("camera").find("camera visibility mask"), std::string::npos);
+  EXPECT_NE(sw::occ_protocol(sw::VisibilityMask::kCamera).find("camera visibility mask"), std::string::npos);
 }
 
 TEST(OccMetrics, CurrentFrameOnlyHasNoAverage) {

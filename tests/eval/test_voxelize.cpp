@@ -311,7 +311,7 @@ TEST(Voxelize, RandomPredictionsExerciseEveryRule) {
 }
 
 TEST(VoxelizeCuda, FusedKernelsEqualAtenPathBitForBit) {
-  if (!sw::ops::cuda_ops_available() || !torch::cuda::is_available())
+  if (!sw::ops::cuda_kernels_compiled() || !torch::cuda::is_available())
     GTEST_SKIP() << "no CUDA kernels in this build or no GPU on this machine (CPU CI); runs on the GPU machine";
   struct Case {
     int64_t q, r, c;
@@ -329,11 +329,10 @@ TEST(VoxelizeCuda, FusedKernelsEqualAtenPathBitForBit) {
     o.padding = k.padding;
     auto [logits, pts] = random_prediction(k.q, k.r, k.c, k.seed);
     const auto lg = logits.cuda(), pg = pts.cuda();
-    sw::ops::set_cuda_kernels_enabled(true);
     const auto fused = sw::voxelize_occupancy(lg, pg, o).cpu();
-    sw::ops::set_cuda_kernels_enabled(false);
-    const auto aten_cuda = sw::voxelize_occupancy(lg, pg, o).cpu();
-    sw::ops::set_cuda_kernels_enabled(true);
+    VoxelizeOptions ref = o;
+    ref.backend = sw::ops::OpBackend::kReference;
+    const auto aten_cuda = sw::voxelize_occupancy(lg, pg, ref).cpu();
     const auto cpu = sw::voxelize_occupancy(logits, pts, o);
     // the comparison is not vacuous: thousands of occupied voxels, most classes, and the closing acts
     const int64_t occupied = (cpu != k.c).sum().item<int64_t>();

@@ -100,11 +100,9 @@ TEST(PointSetLoss, SquaredL2PaperVariant) {
   //   GT side 0.01 + 0.09 + 1 = 1.1; prediction side 0.01 + 0.09 + 1 = 1.1
   //   L = 0.5 * (1.1 / 3 + 1.1 / 3) = 0.366666...
   PointSetLossOptions o;
-  o.chamfer = "squared_l2";
+  o.chamfer = PointLoss::kSquaredL2;
   const PointSetLossResult r = point_set_loss({sample_a()}, o);
   EXPECT_NEAR(r.loss_pts.item<double>(), 0.5 * (1.1 / (3 + kEps) + 1.1 / (3 + kEps)), 1e-6);
-  o.chamfer = "l1";
-  EXPECT_THROW(point_set_loss({sample_a()}, o), Error);
 }
 
 TEST(PointSetLoss, GtPointWeights) {

@@ -88,7 +88,7 @@ TEST(Sampling, UnbiasedSpreadAndOffsets) {
 
 TEST(Sampling, LevelWeightPairing) {
   const int64_t t = 3, g = 2, p = 2, l = 4, n = 5;
-  for (const std::string pairing : {"reference", "paper"}) {
+  for (const LevelWeightPairing pairing : {LevelWeightPairing::kReference, LevelWeightPairing::kPaper}) {
     torch::manual_seed(4);
     Sampling s(SamplingOptions().embed_dims(8).num_frames(t).num_views(2).num_groups(g).num_points(p).num_levels(l)
                    .image_h(32).image_w(88).pc_range(kPc).level_weight_pairing(pairing));
@@ -102,9 +102,9 @@ TEST(Sampling, LevelWeightPairing) {
     auto omega = torch::softmax(s->scale_weights(x).view({1, n, g, p, l}), -1);
     for (int64_t it = 0; it < t; ++it)
       for (int64_t ig = 0; ig < g; ++ig) {
-        const int64_t src = pairing == "reference" ? (it * g + ig) / t : ig;
+        const int64_t src = pairing == LevelWeightPairing::kReference ? (it * g + ig) / t : ig;
         EXPECT_TRUE(torch::allclose(geo.weights[it * g + ig], omega[0].select(1, src)))
-            << pairing << " t=" << it << " g=" << ig;
+            << choice_name(pairing) << " t=" << it << " g=" << ig;
       }
   }
 }
@@ -153,8 +153,8 @@ TEST(SelfAttention, TemporalMaskValues) {
 
 TEST(SelfAttention, MatchesManualBiasedAttention) {
   const int64_t d = 8, h = 2, n = 5, dh = d / h;
-  for (const std::string dist_mode : {"unsquared", "squared"})
-    for (const std::string tau_mode : {"none", "softplus"}) {
+  for (const DistanceBias dist_mode : {DistanceBias::kUnsquared, DistanceBias::kSquared})
+    for (const TauConstraint tau_mode : {TauConstraint::kNone, TauConstraint::kSoftplus}) {
       torch::manual_seed(8);
       SelfAttention sa(d, h, 0.0, kPc, dist_mode, tau_mode);
       {
@@ -169,9 +169,9 @@ TEST(SelfAttention, MatchesManualBiasedAttention) {
       // manual
       auto c = denormalise_points(pts, kPc).mean(2)[0];  // (n, 3)
       auto dist = torch::cdist(c, c);
-      if (dist_mode == "squared") dist = dist * dist;
+      if (dist_mode == DistanceBias::kSquared) dist = dist * dist;
       auto tau = sa->gen_tau(x)[0];  // (n, h)
-      if (tau_mode == "softplus") tau = torch::softplus(tau);
+      if (tau_mode == TauConstraint::kSoftplus) tau = torch::softplus(tau);
       auto& mha = sa->attention->attn;
       auto qkv = F::linear(x[0], mha->in_proj_weight, mha->in_proj_bias).chunk(3, -1);
       std::vector<torch::Tensor> heads;
@@ -181,7 +181,7 @@ TEST(SelfAttention, MatchesManualBiasedAttention) {
         heads.push_back(torch::matmul(torch::softmax(logits, -1), v));
       }
       auto ref = x[0] + mha->out_proj(torch::cat(heads, 1));
-      EXPECT_TRUE(torch::allclose(got[0], ref, 1e-4, 1e-5)) << dist_mode << "/" << tau_mode;
+      EXPECT_TRUE(torch::allclose(got[0], ref, 1e-4, 1e-5)) << choice_name(dist_mode) << "/" << choice_name(tau_mode);
     }
 }
 

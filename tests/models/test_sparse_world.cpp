@@ -288,7 +288,7 @@ TEST(SparseWorld, AdaptiveScalingRangeAndApplication) {
 
   // scaling about the ego: metric coordinates are multiplied by gamma
   auto cfg2 = cfg;
-  cfg2.scaling_origin = "ego";
+  cfg2.scaling_origin = ScalingOrigin::kEgo;
   auto m2 = tiny_model(cfg2);
   auto [q0, g2] = m2->initial_points(ego);
   auto t2 = m2->init_points->weight.view({1, -1, 1, 3});
@@ -322,7 +322,7 @@ TEST(SparseWorld, DeterministicWithFixedSeed) {
 
 TEST(SparseWorld, EgoStateZeroedIgnoresTheEgoState) {
   auto cfg = tiny_config();
-  cfg.ego_state_input = "zeroed";
+  cfg.ego_state_input = EgoStateInput::kZeroed;
   auto model = tiny_model(cfg);
   auto in = tiny_inputs(cfg, 1);
   auto feats = random_feats(cfg, 1, kTinyH, kTinyW);
@@ -383,14 +383,14 @@ TEST(SparseWorld, EverySwitchChangesTheComputation) {
       {"pe_4d", [](ModelConfig& c) { c.pe_4d = false; }},
       {"state_condition", [](ModelConfig& c) { c.state_condition = false; }},
       {"spatial_cross_attn", [](ModelConfig& c) { c.spatial_cross_attn = false; }},
-      {"ego_state_input", [](ModelConfig& c) { c.ego_state_input = "zeroed"; }},
-      {"level_weight_pairing", [](ModelConfig& c) { c.level_weight_pairing = "paper"; }},
-      {"distance_bias", [](ModelConfig& c) { c.distance_bias = "squared"; }},
-      {"tau_constraint", [](ModelConfig& c) { c.tau_constraint = "softplus"; }},
-      {"scaling_origin", [](ModelConfig& c) { c.scaling_origin = "ego"; }},
-      {"ego_cross_bias", [](ModelConfig& c) { c.ego_cross_bias = "paper"; }},
+      {"ego_state_input", [](ModelConfig& c) { c.ego_state_input = EgoStateInput::kZeroed; }},
+      {"level_weight_pairing", [](ModelConfig& c) { c.level_weight_pairing = LevelWeightPairing::kPaper; }},
+      {"distance_bias", [](ModelConfig& c) { c.distance_bias = DistanceBias::kSquared; }},
+      {"tau_constraint", [](ModelConfig& c) { c.tau_constraint = TauConstraint::kSoftplus; }},
+      {"scaling_origin", [](ModelConfig& c) { c.scaling_origin = ScalingOrigin::kEgo; }},
+      {"ego_cross_bias", [](ModelConfig& c) { c.ego_cross_bias = EgoCrossBias::kPaper; }},
       {"ego_query_recurrence", [](ModelConfig& c) { c.ego_query_recurrence = true; }},
-      {"scf_time", [](ModelConfig& c) { c.scf_time = "frame_time"; }},
+      {"scf_time", [](ModelConfig& c) { c.scf_time = ScfTime::kFrameTime; }},
       {"velocity_term", [](ModelConfig& c) { c.velocity_term = false; }},
   };
   for (const auto& [name, mutate] : switches) {

@@ -10,7 +10,7 @@ namespace sw::ops {
 namespace {
 
 #define SW_REQUIRE_CUDA()                                                                          \
-  if (!cuda_ops_available() || !torch::cuda::is_available())                                       \
+  if (!cuda_kernels_compiled() || !torch::cuda::is_available())                                       \
   GTEST_SKIP() << "no CUDA kernels in this build or no GPU on this machine (CPU CI); runs on the GPU machine"
 
 TEST(CudaOps, MsmvSamplingMatchesReferenceValuesAndGradients) {

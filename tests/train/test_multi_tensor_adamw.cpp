@@ -169,10 +169,10 @@ TEST(MultiTensorAdamW, AutoPicksThePerTensorLoopOnTheCpu) {
   MultiTensorAdamW o(p, optim::AdamWOptions(1e-3));
   EXPECT_FALSE(o.multi_tensor());
   EXPECT_EQ(o.impl(), OptimizerImpl::kAuto);
-  EXPECT_EQ(parse_optimizer_impl("multi_tensor", "train.optimizer_impl"), OptimizerImpl::kMultiTensor);
-  EXPECT_EQ(parse_optimizer_impl("per_tensor", "train.optimizer_impl"), OptimizerImpl::kPerTensor);
+  EXPECT_EQ(parse_choice<OptimizerImpl>("multi_tensor", "train.optimizer_impl"), OptimizerImpl::kMultiTensor);
+  EXPECT_EQ(parse_choice<OptimizerImpl>("per_tensor", "train.optimizer_impl"), OptimizerImpl::kPerTensor);
   try {
-    parse_optimizer_impl("fused", "train.optimizer_impl");
+    parse_choice<OptimizerImpl>("fused", "train.optimizer_impl");
     ADD_FAILURE() << "no error for an unknown implementation";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("train.optimizer_impl"), std::string::npos) << e.what();

@@ -198,7 +198,7 @@ TEST(TassStatistics, AccumulateFromMatches) {
 }
 
 TEST(TassScheduler, ModesResetAndAllReduce) {
-  TemporalScheduler s("tass", {2, 1, 1});
+  TemporalScheduler s(SchedulingMode::kTass, {2, 1, 1});
   EXPECT_TRUE(torch::equal(s.counts(), torch::ones({4, 3}, torch::kLong)));
   s.counts().copy_(torch::tensor({8, 1, 1, 7, 2, 1, 6, 3, 1, 5, 4, 1}, torch::kLong).reshape({4, 3}));
   EXPECT_EQ(s.assign(), (std::vector<int64_t>{0, 0, 2, 1}));  // the hand-computed case above
@@ -208,17 +208,17 @@ TEST(TassScheduler, ModesResetAndAllReduce) {
   // Two simulated ranks: the hook adds the other rank's excess (M - 1).
   const torch::Tensor other = torch::tensor({0, 0, 9, 0, 0, 0, 0, 0, 0, 0, 0, 0}, torch::kLong).reshape({4, 3});
   auto hook = [other](torch::Tensor& t) { t.add_(other); };
-  TemporalScheduler a("tass", {2, 1, 1}, "allreduce", hook);
+  TemporalScheduler a(SchedulingMode::kTass, {2, 1, 1}, TassReduce::kAllreduce, hook);
   EXPECT_TRUE(torch::equal(a.assignment_counts(), torch::ones({4, 3}, torch::kLong) + other));
   EXPECT_EQ(a.assign()[0], 2);  // q0 [1,1,10] goes to stamp 2
   EXPECT_TRUE(torch::equal(a.counts(), torch::ones({4, 3}, torch::kLong)));  // the local M is untouched
-  TemporalScheduler p("tass", {2, 1, 1}, "per_rank", hook);
+  TemporalScheduler p(SchedulingMode::kTass, {2, 1, 1}, TassReduce::kPerRank, hook);
   EXPECT_TRUE(torch::equal(p.assignment_counts(), torch::ones({4, 3}, torch::kLong)));
 
-  EXPECT_EQ(TemporalScheduler("manual", {2, 1, 1}).assign(), (std::vector<int64_t>{0, 0, 1, 2}));
-  EXPECT_EQ(TemporalScheduler("none", {2, 1, 1}).assign(), (std::vector<int64_t>{0, 0, 0, 0}));
-  EXPECT_THROW(TemporalScheduler("learned", {2, 1, 1}), ConfigError);
-  TemporalScheduler r("tass", {2, 1, 1});
+  EXPECT_EQ(TemporalScheduler(SchedulingMode::kManual, {2, 1, 1}).assign(), (std::vector<int64_t>{0, 0, 1, 2}));
+  EXPECT_EQ(TemporalScheduler(SchedulingMode::kNone, {2, 1, 1}).assign(), (std::vector<int64_t>{0, 0, 0, 0}));
+  EXPECT_THROW(TemporalScheduler(SchedulingMode::kTass, {0, 0, 0}), ConfigError);  // no query to schedule
+  TemporalScheduler r(SchedulingMode::kTass, {2, 1, 1});
   const torch::Tensor loaded = torch::tensor({8, 1, 1, 7, 2, 1, 6, 3, 1, 5, 4, 1}, torch::kLong).reshape({4, 3});
   r.set_counts(loaded);
   EXPECT_EQ(r.assign(), (std::vector<int64_t>{0, 0, 2, 1}));
@@ -332,7 +332,7 @@ std::vector<std::string> fields_of_line(const std::string& text, const std::stri
 TEST(TassShow, SummarisesMatrixAndAssignment) {
   // rows [8,1,1] [7,2,1] [6,3,1] [3,4,1], capacities 2,1,1 -> stamps 0,0,2,1 (as TassCli.AssignPrintsOneStampPerLine)
   const torch::Tensor m = torch::tensor({8, 1, 1, 7, 2, 1, 6, 3, 1, 3, 4, 1}, torch::kLong).reshape({4, 3});
-  const std::string s = tass_summary(m, {2, 1, 1}, "tass", 2, {0, 1, 2, 1});
+  const std::string s = tass_summary(m, {2, 1, 1}, SchedulingMode::kTass, 2, {0, 1, 2, 1});
   EXPECT_NE(s.find("4 queries x 3 stamps, total 38 (26 accumulated over the initial ones)"), std::string::npos) << s;
   // stamp capacity column_total accumulated argmax_queries assigned assigned_own_argmax
   using F = std::vector<std::string>;
@@ -347,10 +347,10 @@ TEST(TassShow, SummarisesMatrixAndAssignment) {
   EXPECT_NE(s.find("  1: [7, 2, 1] -> 0, 0 (1)\n"), std::string::npos) << s;
   EXPECT_EQ(s.find("  2: ["), std::string::npos) << s;
   // the ablation modes assign without M
-  EXPECT_NE(tass_summary(m, {2, 1, 1}, "manual", 0).find("assignment (manual): stamp counts [2, 1, 1]"), std::string::npos);
-  EXPECT_NE(tass_summary(m, {2, 1, 1}, "none", 0).find("assignment (none): stamp counts [4, 0, 0]"), std::string::npos);
-  EXPECT_THROW(tass_summary(m, {2, 2}, "tass"), Error);
-  EXPECT_THROW(tass_summary(m.to(torch::kFloat), {2, 1, 1}, "tass"), Error);
+  EXPECT_NE(tass_summary(m, {2, 1, 1}, SchedulingMode::kManual, 0).find("assignment (manual): stamp counts [2, 1, 1]"), std::string::npos);
+  EXPECT_NE(tass_summary(m, {2, 1, 1}, SchedulingMode::kNone, 0).find("assignment (none): stamp counts [4, 0, 0]"), std::string::npos);
+  EXPECT_THROW(tass_summary(m, {2, 2}, SchedulingMode::kTass), Error);
+  EXPECT_THROW(tass_summary(m.to(torch::kFloat), {2, 1, 1}, SchedulingMode::kTass), Error);
 }
 
 TEST(TassCli, ShowReadsATrainingCheckpoint) {
@@ -400,14 +400,14 @@ TEST(LossOptions, FilledFromTrainLossConfig) {
   EXPECT_EQ(d.empty_dist_thr, ref.empty_dist_thr);
   EXPECT_EQ(d.empty_weight, ref.empty_weight);
   EXPECT_EQ(d.cls_weights, ref.cls_weights);
-  EXPECT_EQ(d.nn_chunk, ref.nn_chunk);
-  c.chamfer = "squared_l2";
+  EXPECT_EQ(d.nn.chunk(), ref.nn.chunk());
+  c.chamfer = PointLoss::kSquaredL2;
   c.empty_weight = 5;
   c.nn_chunk = 128;
   const PointSetLossOptions o = loss_options_from(c);
-  EXPECT_EQ(o.chamfer, "squared_l2");
+  EXPECT_EQ(o.chamfer, PointLoss::kSquaredL2);
   EXPECT_EQ(o.empty_weight, 5.0);
-  EXPECT_EQ(o.nn_chunk, 128);
+  EXPECT_EQ(o.nn.chunk(), 128);
 }
 
 }  // namespace

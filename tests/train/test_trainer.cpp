@@ -572,14 +572,14 @@ TEST(Trainer, EvalPointClassDiagnosticOfAConstantClassifier) {
 // `eval` scores without a visibility mask; a config that asks for one is refused instead of labelled as masked.
 TEST(Trainer, ModelEvaluationRefusesAVisibilityMaskItDoesNotApply) {
   RandomTinyEval e(1);
-  e.cfg.eval.mask = "camera";
+  e.cfg.eval.mask = VisibilityMask::kCamera;
   try {
     e.run();
     FAIL() << "eval.mask = camera was accepted";
   } catch (const ConfigError& err) {
     EXPECT_NE(std::string(err.what()).find("eval-occ --mask camera"), std::string::npos) << err.what();
   }
-  e.cfg.eval.mask = "none";
+  e.cfg.eval.mask = VisibilityMask::kNone;
   EXPECT_NO_THROW(check_model_eval_config(e.cfg));
 }
 
@@ -607,7 +607,7 @@ TEST(Trainer, EveryAblationOverlayTrainsAndEvaluates) {
     ++ran;
     // training ran every overlay's forward, forecast and losses; evaluation differs by overlay only through the
     // stamps it assigns (train.scheduling), so the scheduling overlays are also evaluated
-    if (c.train.scheduling == "tass") continue;
+    if (c.train.scheduling == SchedulingMode::kTass) continue;
     SparseWorld m(c.model, c.data.input_size[0], c.data.input_size[1]);
     CheckpointReader(r.last_checkpoint).load_module("model/", *m);
     EvalRunOptions eo;

@@ -112,7 +112,7 @@ TEST(VizCli, PicturesOfASyntheticDrivePredictionEqualsGt) {
   }
   const std::string gif = out + "/" + fake.scene + "/drive.gif";
   ASSERT_TRUE(fs::exists(gif));
-  const DecodedGif d = decode_gif(read_file_bytes(gif), gif);
+  const GifImage d = decode_gif(read_file_bytes(gif), gif);
   EXPECT_EQ(d.width, L.width);
   EXPECT_EQ(d.height, L.height);
   ASSERT_EQ(d.frames.size(), size_t(n));
@@ -120,7 +120,7 @@ TEST(VizCli, PicturesOfASyntheticDrivePredictionEqualsGt) {
   const Canvas first = read_png(out + "/" + fake.scene + "/" + fake.tokens[0] + "_bev.png");
   int64_t gif_diff = 0;
   for (int y = 0; y < L.height; ++y)
-    for (int x = 0; x < L.width; ++x) gif_diff += d.palette[d.frames[0][size_t(y) * L.width + x]] != first.at(x, y);
+    for (int x = 0; x < L.width; ++x) gif_diff += gif_colour(d, d.frames[0][size_t(y) * L.width + x]) != first.at(x, y);
   EXPECT_EQ(gif_diff, 0);
 
   // a folder that does not follow the contract is a clear error naming it

@@ -136,32 +136,6 @@ TEST(VizPng, RoundTripOwnDecoderAndPillow) {
   EXPECT_EQ(r.output, want.str() + "\n");
 }
 
-TEST(VizGif, LzwRoundTripAcrossCodeWidthsAndTableResets) {
-  std::mt19937 rng(7);
-  // random bytes fill the 4096-entry table quickly (many resets); small alphabets hit every width change,
-  // and every length 1..700 puts the end code at all positions relative to a width change
-  std::vector<std::vector<uint8_t>> cases;
-  cases.push_back(std::vector<uint8_t>(300000));
-  for (auto& v : cases.back()) v = uint8_t(rng());
-  cases.push_back(std::vector<uint8_t>(200000, 17));
-  for (int n = 1; n <= 700; n += 1) {
-    std::vector<uint8_t> v(n);
-    for (auto& x : v) x = uint8_t(rng() % 3);
-    cases.push_back(v);
-  }
-  for (int n = 1; n <= 3000; n += 37) {
-    std::vector<uint8_t> v(n);
-    for (auto& x : v) x = uint8_t(rng());
-    cases.push_back(v);
-  }
-  for (const auto& v : cases) {
-    const std::string z = gif_lzw_encode(v, 8);
-    ASSERT_EQ(gif_lzw_decode(z, 8, v.size()), v) << "length " << v.size();
-  }
-  // flat data compresses: 200000 equal bytes in well under 1 %
-  EXPECT_LT(gif_lzw_encode(cases[1], 8).size(), 2000u);
-}
-
 TEST(VizGif, AnimationDecodesToItsFramesOwnDecoderAndPillow) {
   const int w = 53, h = 31;
   GifWriter g(w, h, 50);
@@ -175,7 +149,7 @@ TEST(VizGif, AnimationDecodesToItsFramesOwnDecoderAndPillow) {
     g.add_frame(c);
   }
   EXPECT_THROW(g.add_frame(Canvas(w + 1, h)), sw::Error);
-  const DecodedGif d = decode_gif(g.bytes());
+  const GifImage d = decode_gif(g.bytes());
   EXPECT_EQ(d.width, w);
   EXPECT_EQ(d.height, h);
   ASSERT_EQ(d.frames.size(), 3u);
@@ -184,8 +158,8 @@ TEST(VizGif, AnimationDecodesToItsFramesOwnDecoderAndPillow) {
     EXPECT_EQ(d.delays_cs[f], 50);
     for (int y = 0; y < h; ++y)
       for (int x = 1; x < w; ++x)
-        ASSERT_EQ(d.palette[d.frames[f][size_t(y) * w + x]], frames[f].at(x, y)) << f << " " << x << " " << y;
-    EXPECT_EQ(d.palette[d.frames[f][0]], (Rgb{0, 0, 0}));  // (1, 2, 3) -> black
+        ASSERT_EQ(gif_colour(d, d.frames[f][size_t(y) * w + x]), frames[f].at(x, y)) << f << " " << x << " " << y;
+    EXPECT_EQ(gif_colour(d, d.frames[f][0]), (Rgb{0, 0, 0}));  // (1, 2, 3) -> black
   }
   const std::string py = sw::test::python_with_torch();
   if (py.empty()) GTEST_SKIP() << "no /usr/bin/python3";

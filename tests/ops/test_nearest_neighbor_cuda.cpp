@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "losses/nearest_neighbor.h"
+#include "ops/nearest_neighbor.h"
 #include "ops/cuda_ops.h"
 #include "test_util.h"
 
@@ -12,7 +12,7 @@ namespace sw {
 namespace {
 
 TEST(NearestNeighborCuda, BitIdenticalToCpu) {
-  if (!ops::cuda_ops_available() || !torch::cuda::is_available())
+  if (!ops::cuda_kernels_compiled() || !torch::cuda::is_available())
     GTEST_SKIP() << "no CUDA kernels in this build or no GPU on this machine (CPU CI); runs on the GPU machine";
   torch::manual_seed(11);
   // voxel-centre-like GT on a 0.4 m grid gives many exact ties
@@ -29,7 +29,7 @@ TEST(NearestNeighborCuda, BitIdenticalToCpu) {
 // paper's sizes (50k predicted x 100k GT, both directions), voxel-centre ties, a flat set (2-D grid), queries far
 // outside the reference box, a single reference point, and non-finite coordinates (brute-force rule).
 TEST(NearestNeighborCuda, GridSearchEqualsBruteForce) {
-  if (!ops::cuda_ops_available() || !torch::cuda::is_available())
+  if (!ops::cuda_kernels_compiled() || !torch::cuda::is_available())
     GTEST_SKIP() << "no CUDA kernels in this build or no GPU on this machine (CPU CI); runs on the GPU machine";
   torch::manual_seed(12);
   auto check = [](const torch::Tensor& query, const torch::Tensor& ref, const std::string& what) {
@@ -72,10 +72,8 @@ TEST(NearestNeighborCuda, GridSearchEqualsBruteForce) {
   auto rn = gt.clone();
   rn[11][2] = std::nanf("");
   check(pred.narrow(0, 0, 20000), rn, "a NaN reference point");
-  // the dispatcher: large CUDA sets take the grid search unless it is switched off, with identical results
-  ops::set_cuda_nn_grid_enabled(false);
-  const auto brute = nearest_neighbor(pred.cuda(), gt.cuda());
-  ops::set_cuda_nn_grid_enabled(true);
+  // the dispatcher: large CUDA sets take the grid search unless the options say brute force, with identical results
+  const auto brute = nearest_neighbor(pred.cuda(), gt.cuda(), NearestNeighborOptions().grid(false));
   const auto grid = nearest_neighbor(pred.cuda(), gt.cuda());
   EXPECT_TRUE(torch::equal(brute.index, grid.index));
   EXPECT_TRUE(torch::equal(brute.dist2, grid.dist2));

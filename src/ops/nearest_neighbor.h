@@ -9,11 +9,15 @@
 //    index wins;
 //  * a NaN distance never replaces the best, so a query whose distances are all NaN gets index 0.
 // Memory is O(N + M) on the CPU path and O(block * M) on the tensor path; no N x M matrix is formed.
+// The CPU kernels are here (ops/nearest_neighbor.cpp), the CUDA ones beside them (ops/nearest_neighbor_kernel.cu,
+// entry points in ops/cuda_ops.h); nearest_neighbor() is the one dispatch point.
 #pragma once
 #include <torch/torch.h>
 
 #include <cstdint>
 #include <functional>
+
+#include "ops/op_backend.h"
 
 namespace sw {
 
@@ -22,14 +26,24 @@ struct NearestNeighbor {
   torch::Tensor dist2;  ///< (N,) float32: that squared distance (m^2)
 };
 
+struct NearestNeighborOptions {
+  /// query rows per parallel task (CPU) or per block (tensor path; capped by a memory budget)
+  TORCH_ARG(int64_t, chunk) = 4096;
+  /// large sets (N x M >= 2^22) through the exact grid search; false: brute force on every device (the same
+  /// results; the side-by-side row of `sparseworld bench --mode train`)
+  TORCH_ARG(bool, grid) = true;
+  /// kReference: CUDA tensors through nearest_neighbor_blocked's ATen ops instead of the kernels
+  TORCH_ARG(ops::OpBackend, backend) = ops::OpBackend::kAuto;
+};
+
 /// Nearest reference point of every query point.
 /// query: (N, 3), ref: (M, 3), any floating dtype (evaluated in float32), metres, same device; M >= 1 when
 /// N >= 1. CPU tensors go through nearest_neighbor_grid when N x M >= 2^22 and nearest_neighbor_cpu below that;
 /// CUDA tensors through the CUDA grid search (ops::nearest_neighbor_grid_cuda) when N x M >= 2^22 and the
-/// brute-force CUDA kernel below that; other devices through nearest_neighbor_blocked.
-/// `chunk` = query rows per parallel task (CPU) or per block (tensor path; capped by a memory budget).
+/// brute-force CUDA kernel below that (ops::use_cuda_kernel); other devices through nearest_neighbor_blocked.
 /// Not differentiable (results carry no gradient).
-NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk = 4096);
+NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref,
+                                 const NearestNeighborOptions& o = {});
 
 /// CPU reference: SIMD over groups of query rows, all reference rows streamed in ascending order,
 /// query chunks spread over the intra-op thread pool. Requires M < 2^31.

@@ -1,5 +1,5 @@
 // Exact 1-NN matching (docs/model.md §6.1). See nearest_neighbor.h for the semantics shared by both paths.
-#include "losses/nearest_neighbor.h"
+#include "ops/nearest_neighbor.h"
 
 #include "ops/cuda_ops.h"
 #include "ops/grid_search.h"
@@ -238,22 +238,20 @@ NearestNeighbor nearest_neighbor_grid(const torch::Tensor& query, const torch::T
   return {index, dist};
 }
 
-NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, int64_t chunk) {
-  check_inputs(query, ref, chunk);
-  if (query.device().is_cpu()) {  // small sets: the brute-force kernel; large ones: the exact grid search
-    const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
-    return large ? nearest_neighbor_grid(query, ref, chunk) : nearest_neighbor_cpu(query, ref, chunk);
-  }
-  if (query.is_cuda() && ops::cuda_ops_available() && query.size(0) > 0) {
+NearestNeighbor nearest_neighbor(const torch::Tensor& query, const torch::Tensor& ref, const NearestNeighborOptions& o) {
+  check_inputs(query, ref, o.chunk());
+  const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
+  if (query.device().is_cpu())  // small sets: the brute-force kernel; large ones: the exact grid search
+    return large && o.grid() ? nearest_neighbor_grid(query, ref, o.chunk()) : nearest_neighbor_cpu(query, ref, o.chunk());
+  if (ops::use_cuda_kernel(o.backend(), query.device()) && query.size(0) > 0) {
     // large sets: the exact grid search on the device; small ones: the tiled shared-memory kernel (same contract)
-    const bool large = query.size(0) * ref.size(0) >= (int64_t(1) << 22);
-    auto [index, dist2] = large && ops::cuda_nn_grid_enabled() && ref.size(0) < (int64_t(1) << 31)
+    auto [index, dist2] = large && o.grid() && ref.size(0) < (int64_t(1) << 31)
                               ? ops::nearest_neighbor_grid_cuda(query, ref)
                               : ops::nearest_neighbor_cuda(query.to(torch::kFloat32).contiguous(),
                                                            ref.to(torch::kFloat32).contiguous());
     return {index, dist2};
   }
-  return nearest_neighbor_blocked(query, ref, chunk);
+  return nearest_neighbor_blocked(query, ref, o.chunk());
 }
 
 }  // namespace sw

@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
-#include "losses/nearest_neighbor.h"
+#include "ops/nearest_neighbor.h"
 
 namespace sw {
 namespace {
@@ -127,7 +127,7 @@ TEST(NearestNeighbor, EmptyAndInvalidInputs) {
   EXPECT_EQ(nn.index.scalar_type(), torch::kLong);
   EXPECT_THROW(nearest_neighbor(torch::rand({2, 3}), torch::zeros({0, 3})), Error);
   EXPECT_THROW(nearest_neighbor(torch::rand({2, 2}), r), Error);
-  EXPECT_THROW(nearest_neighbor(torch::rand({2, 3}), r, 0), Error);
+  EXPECT_THROW(nearest_neighbor(torch::rand({2, 3}), r, NearestNeighborOptions().chunk(0)), Error);
 }
 
 TEST(NearestNeighbor, NanQueryGetsIndexZeroOnBothPaths) {
@@ -181,7 +181,7 @@ TEST(NearestNeighbor, DoublePrecisionInputIsEvaluatedInFloat32) {
   EXPECT_EQ(a.dist2.scalar_type(), torch::kFloat);
 }
 
-// Benchmark (not run by default): ./test_losses --gtest_also_run_disabled_tests --gtest_filter='*Benchmark*'
+// Benchmark (not run by default): ./test_ops --gtest_also_run_disabled_tests --gtest_filter='NearestNeighbor*Benchmark*'
 TEST(NearestNeighbor, DISABLED_Benchmark50kx100k) {
   torch::manual_seed(0);
   const torch::Tensor pred = torch::rand({50000, 3}) * torch::tensor({80.0f, 80.0f, 6.4f}) - torch::tensor({40.0f, 40.0f, 1.0f});
