@@ -7,6 +7,7 @@
 
 #include "core/cpu_allocator.h"
 #include "core/log.h"
+#include "core/threads.h"
 
 namespace {
 
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
   for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) std::signal(sig, crash_handler);
   sw::install_cpu_caching_allocator();
+  sw::configure_intra_op_threads();  // as the program does (core/threads.h)
   sw::log::init("warn");
   return RUN_ALL_TESTS();
 }

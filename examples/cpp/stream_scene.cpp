@@ -5,6 +5,7 @@
 // last forecast, and the last planned waypoint (current ego frame, metres).
 #include "config/config.h"  // include/sparseworld/ of the installed package
 #include "core/cpu_allocator.h"
+#include "core/threads.h"
 #include "deploy/inference_path.h"
 #include "deploy/scene_stream.h"
 
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   // before the first tensor, as the sparseworld program does: without it every large CPU tensor is mapped and
   // page-faulted afresh (the scene ran 6x slower on a 2-core VM; core/cpu_allocator.h)
   sw::install_cpu_caching_allocator();
+  sw::configure_intra_op_threads();  // one thread per physical core, as the program (core/threads.h)
   try {
     const sw::Config cfg = sw::load_config(argv[1], overrides);
     sw::SparseWorld model = sw::load_inference_model(cfg, argv[2], torch::Device(device));

@@ -7,11 +7,13 @@
 #include "core/cpu_allocator.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "core/torch_compat.h"
 #include "core/version.h"
 
 int main(int argc, char** argv) {
   sw::install_cpu_caching_allocator();
+  sw::configure_intra_op_threads();  // one thread per physical core (core/threads.h)
   CLI::App app{"SparseWorld: 4D occupancy world model (training, evaluation, export)", "sparseworld"};
   app.formatter(std::make_shared<sw::cli::HelpFormatter>());  // inherited by every subcommand added below
   app.require_subcommand(1);
