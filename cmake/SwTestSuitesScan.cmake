@@ -7,6 +7,9 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "${EXE} --gtest_list_tests failed (${rc}): ${err}")
 endif()
 string(REPLACE "," ";" slow "${SLOW}")
+# ENVIRONMENT arrives with its list separators escaped (\;, to survive the command line); as a list again here, so
+# that set_tests_properties sets each variable
+string(REPLACE "\\;" ";" ENVIRONMENT "${ENVIRONMENT}")
 string(REGEX REPLACE "^test_" "" area "${TARGET}")
 string(REPLACE "\n" ";" lines "${listing}")
 set(body "# written by cmake/SwTestSuitesScan.cmake from ${EXE} --gtest_list_tests\n")

@@ -49,11 +49,11 @@ mkdir -p "$WORK"
 echo "$recipe" > "$WORK/.demo_recipe"
 BACKBONE="$WORK/backbone_seg.pt"
 if [ ! -f "$BACKBONE" ]; then
-  stage 4 "pretraining the ResNet-18 on the synthetic world's semantic maps into $BACKBONE" "about 3 min"
+  stage 4 "pretraining the ResNet-18 on the synthetic world's semantic maps into $BACKBONE" "about 1.5 min"
   "$BIN" pretrain-backbone --config configs/tiny.yaml --set "data.dataroot=$DATA" --out "$BACKBONE" \
     --json "$WORK/backbone_seg.json"
 fi
-stage 5 "training configs/tiny.yaml into $WORK" "about 21 min; the progress line shows the time left"
+stage 5 "training configs/tiny.yaml into $WORK" "about 17 min; the progress line shows the time left"
 "$BIN" train --config configs/tiny.yaml --set "data.dataroot=$DATA" --set "work_dir=$WORK" \
   --set "model.backbone.pretrained=$BACKBONE" "${EXTRA[@]}" --resume auto
 CKPT="$WORK/checkpoints/latest.pt"

@@ -4,6 +4,15 @@ if(NOT TARGET GTest::gtest)
   find_package(GTest REQUIRED)
 endif()
 include(SwTestSuites)
+# Compute threads per test process: ctest -j N already runs N entries side by side, and OpenMP threads of two
+# processes competing for the same cores spin at each other's barriers (install_check took 311 s beside
+# docs_commands with 2 threads each against 215 s with 1; docs/performance.md, "CPU threads"). 0: the program's own
+# choice (one thread per physical core).
+set(SW_TEST_THREADS 1 CACHE STRING "OMP_NUM_THREADS of every test entry (0 = leave unset)")
+set(_sw_test_env "")
+if(SW_TEST_THREADS GREATER 0)
+  set(_sw_test_env "OMP_NUM_THREADS=${SW_TEST_THREADS}")
+endif()
 # suites that take about a minute or more on 2 cores (ctest -j2, 2026-12-20): label "slow" (ctest -LE slow runs
 # the rest)
 set(SW_SLOW_SUITES Trainer Cli ModelBench)
@@ -39,7 +48,7 @@ foreach(area IN LISTS _areas)
     target_precompile_headers(${t} REUSE_FROM sw_core)
   endif()
   # one CTest entry per test suite, "test_<area>:<Suite>" (cmake/SwTestSuites.cmake)
-  sw_add_gtest_suites(${t} TIMEOUT 900 SLOW ${SW_SLOW_SUITES} ENVIRONMENT "SW_BIN=$<TARGET_FILE:sparseworld>")
+  sw_add_gtest_suites(${t} TIMEOUT 900 SLOW ${SW_SLOW_SUITES} ENVIRONMENT "SW_BIN=$<TARGET_FILE:sparseworld>" ${_sw_test_env})
 endforeach()
 
 # The documentation check (scripts/check_docs.py: links, no history narrative, no citations of the external
@@ -55,12 +64,12 @@ add_test(NAME layers_check_selftest COMMAND "${SW_PYTHON}" "${CMAKE_CURRENT_SOUR
 # `sparseworld infer` (tests/install/check_install.sh; docs/development.md, "Installing").
 add_test(NAME install_check COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh" "${CMAKE_BINARY_DIR}"
          "${CMAKE_SOURCE_DIR}" "${SW_PYTHON}")
-set_tests_properties(install_check PROPERTIES TIMEOUT 900 LABELS slow COST 200)  # COST: cmake/SwTestSuitesScan.cmake
+set_tests_properties(install_check PROPERTIES TIMEOUT 900 LABELS slow COST 200 ENVIRONMENT "${_sw_test_env}")  # COST: cmake/SwTestSuitesScan.cmake
 # The documented commands, run against a small synthetic world (scripts/doc_commands.py; docs/development.md,
 # "The docs check"); the real-data blocks run when ../shared/realdata is there.
 add_test(NAME docs_commands COMMAND "${SW_PYTHON}" "${CMAKE_SOURCE_DIR}/scripts/doc_commands.py"
          --root "${CMAKE_SOURCE_DIR}" --bin $<TARGET_FILE:sparseworld> --shared "${CMAKE_SOURCE_DIR}/../shared")
-set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow COST 400)
+set_tests_properties(docs_commands PROPERTIES TIMEOUT 1200 LABELS slow COST 400 ENVIRONMENT "${_sw_test_env}")
 
 # Our file formats side by side with libraries (tests/bench_formats; benchmarks, not tests; docs/architecture.md,
 # "File formats: ours or a library"): the JSON reader against nlohmann-json and simdjson (built when both are
