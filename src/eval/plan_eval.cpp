@@ -57,14 +57,6 @@ std::string header_string(const json::Document& doc, const json::Value& root, co
   return std::string(v->str);
 }
 
-std::string json_float(float v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os.precision(9);  // float32 round trip
-  os << v;
-  return os.str();
-}
-
 }  // namespace
 
 PlanFile read_plan_file(const std::string& path) {
@@ -132,7 +124,7 @@ void write_plan_file(const std::string& path, const std::map<std::string, torch:
     const auto acc = a.accessor<float, 2>();
     w.key(token).begin_array();
     for (int64_t s = 0; s < a.size(0); ++s)
-      w.begin_array().raw(json_float(acc[s][0])).raw(json_float(acc[s][1])).end_array();
+      w.begin_array().number(acc[s][0], 9).number(acc[s][1], 9).end_array();  // 9 digits: float32 round trip
     w.end_array();
   }
   js << w.end_object().end_object().str();

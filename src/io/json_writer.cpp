@@ -31,6 +31,11 @@ void Writer::before_value() {
     l.keyed = false;
     return;  // key() wrote the separator
   }
+  start_member(l);
+}
+
+// The separator and, in a multi-line layout, the new line before the next member of `l` (the innermost level).
+void Writer::start_member(Level& l) {
   if (l.count > 0) out_ += separator(l.layout);
   if (multi_line(l.layout)) newline_indent(l, stack_.size());
   ++l.count;
@@ -40,11 +45,9 @@ Writer& Writer::key(std::string_view k) {
   SW_CHECK(!stack_.empty() && stack_.back().object, "json::Writer: key '", std::string(k), "' outside an object");
   Level& l = stack_.back();
   SW_CHECK(!l.keyed, "json::Writer: key '", std::string(k), "' follows a key without a value");
-  if (l.count > 0) out_ += separator(l.layout);
-  if (multi_line(l.layout)) newline_indent(l, stack_.size());
+  start_member(l);
   out_ += quote(k);
   out_ += l.layout == Layout::kCompact ? ":" : ": ";
-  ++l.count;
   l.keyed = true;
   return *this;
 }

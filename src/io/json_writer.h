@@ -65,6 +65,7 @@ class Writer {
     bool keyed = false;  ///< a key was written and waits for its value
   };
   void before_value();
+  void start_member(Level& l);
   void open(bool object, Layout layout);
   void close(bool object);
   void newline_indent(const Level& l, size_t depth);

@@ -8,7 +8,6 @@
 #include <fstream>
 #include <numeric>
 #include <optional>
-#include <sstream>
 
 #include "core/error.h"
 #include "data/dataset.h"
