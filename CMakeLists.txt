@@ -22,6 +22,16 @@ if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)  # before enable_language(CUDA), which 
   set(CMAKE_CUDA_ARCHITECTURES "${SW_CUDA_ARCHITECTURES}")
 endif()
 option(SW_USE_CCACHE "Compile through ccache when it is installed and no CMAKE_CXX_COMPILER_LAUNCHER is given" ON)
+# Unity build: each target's C++ sources compiled in batches of SW_UNITY_BATCH (one translation unit per batch), so
+# the LibTorch templates a batch shares are instantiated and optimised once; a clean build takes less time, an edited
+# file recompiles with its batch (docs/development.md, "Layout and build time"). Sources with their own compile properties and
+# CUDA sources are compiled alone.
+option(SW_UNITY_BUILD "Compile each target's sources in batches (CMake unity build)" ON)
+set(SW_UNITY_BATCH 8 CACHE STRING "Sources per unity batch (SW_UNITY_BUILD)")
+if(SW_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${SW_UNITY_BATCH})
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
@@ -51,6 +61,7 @@ foreach(area IN LISTS SW_AREAS)
   file(GLOB _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/*.cpp")
   if(SW_WITH_CUDA)
     file(GLOB _cu CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/*.cu")
+    set_source_files_properties(${_cu} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
     list(APPEND _srcs ${_cu})
   endif()
   if(_srcs)
@@ -73,7 +84,7 @@ target_include_directories(sw_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOU
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/sparseworld>")
 # the version reaches one translation unit only (src/core/version.h), so a bump does not rebuild the project
 set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/core/version.cpp" PROPERTIES
-                            COMPILE_DEFINITIONS SW_VERSION="${PROJECT_VERSION}")
+                            COMPILE_DEFINITIONS SW_VERSION="${PROJECT_VERSION}" SKIP_UNITY_BUILD_INCLUSION ON)
 # the official split lists are compiled in: nothing reads the source tree at run time
 include(SwOfficialSplits)
 sw_generate_official_splits(_sw_splits_cpp)
@@ -87,8 +98,13 @@ endif()
 if(SW_HAVE_TORCH_PROFILER)
   # only the one translation unit that includes the profiler headers (outside the precompiled header)
   set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/bench/op_profile.cpp" PROPERTIES
-                              COMPILE_DEFINITIONS SW_HAVE_TORCH_PROFILER=1 SKIP_PRECOMPILE_HEADERS ON)
+                              COMPILE_DEFINITIONS SW_HAVE_TORCH_PROFILER=1 SKIP_PRECOMPILE_HEADERS ON
+                              SKIP_UNITY_BUILD_INCLUSION ON)
 endif()
+# sources that define macros ahead of their includes (the c10d backends) are compiled alone in a unity build
+set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/train/distributed_gloo.cpp"
+                            "${CMAKE_CURRENT_SOURCE_DIR}/src/train/distributed_nccl.cpp"
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 add_library(sparseworld_core INTERFACE)
 foreach(area IN LISTS SW_AREAS)
   target_link_libraries(sparseworld_core INTERFACE sw_${area})
@@ -104,6 +120,7 @@ if(NOT SW_WITH_CUDA)
     file(GLOB _cu_check CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/ops/*.cu")
     if(_cu_check)
       add_library(sw_cuda_compile_check OBJECT ${_cu_check})
+      set_target_properties(sw_cuda_compile_check PROPERTIES UNITY_BUILD OFF)
       target_include_directories(sw_cuda_compile_check PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
       message(STATUS "SparseWorld: CPU LibTorch; CUDA kernels are compiled (not linked) with ${CMAKE_CUDA_COMPILER}")
     endif()

@@ -124,7 +124,10 @@ unset(CMAKE_REQUIRED_FLAGS)
 if(SW_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(CCACHE_PROGRAM ccache)
   if(CCACHE_PROGRAM)
-    set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+    # without this sloppiness ccache counts every compile that includes the precompiled header as uncacheable and
+    # caches nothing (docs/development.md, "Layout and build time")
+    set(CMAKE_CXX_COMPILER_LAUNCHER "${CMAKE_COMMAND}" -E env
+        "CCACHE_SLOPPINESS=pch_defines,time_macros" "${CCACHE_PROGRAM}")
   endif()
 endif()
 

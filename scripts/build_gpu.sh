@@ -38,9 +38,12 @@ PYEOF
 )"
 echo "build_gpu: nccl.h in '${NCCL_INC:-<not found>}'"
 t0=$(date +%s)
+# SW_GPU_UNITY=ON: the unity build (docs/development.md); off here until a CUDA build of it has been compiled on a
+# GPU host (its batches hold the SW_WITH_CUDA code, which the CPU build only syntax-checks file by file)
 cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$TORCH_PREFIX" -DSW_OFFLINE_DEPS="$DEPS" -DSW_USE_OPENCV=OFF \
-  -DSW_PYTHON="$PY" -DSW_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC"
+  -DSW_PYTHON="$PY" -DSW_CUDA_ARCHITECTURES="$ARCH" -DSW_EXTRA_INCLUDE_DIRS="$NCCL_INC" \
+  -DSW_UNITY_BUILD="${SW_GPU_UNITY:-OFF}"
 # SW_TARGETS="sparseworld test_train": build only these (e.g. a short device call), default everything
 TARGETS=()
 for t in ${SW_TARGETS:-}; do TARGETS+=(--target "$t"); done

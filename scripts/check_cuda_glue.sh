@@ -28,8 +28,16 @@ fail=0
 for f in $(grep -rl "SW_WITH_CUDA" "$ROOT/src" --include='*.cpp'); do
   cmd="$(python3 - "$B/compile_commands.json" "$f" <<'EOF'
 import json, re, shlex, sys
-for e in json.load(open(sys.argv[1])):
-    if e["file"] == sys.argv[2]:
+entries = json.load(open(sys.argv[1]))
+def includes(e, f):  # a unity build (SW_UNITY_BUILD) lists the batch file that #includes f, not f itself
+    if "/Unity/" not in e["file"]:
+        return False
+    try:
+        return '#include "%s"' % f in open(e["file"]).read()
+    except OSError:
+        return False
+for e in entries:
+    if e["file"] == sys.argv[2] or includes(e, sys.argv[2]):
         a = shlex.split(e["command"])
         out = []
         skip = False

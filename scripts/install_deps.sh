@@ -4,7 +4,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake ninja-build ccache pkg-config
+  build-essential cmake ninja-build pkg-config   # (ccache is used when installed: docs/development.md)
   libtorch-dev            # LibTorch 1.13 (CPU)
   libeigen3-dev libopencv-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev googletest zlib1g-dev libpng-dev libjpeg62-turbo-dev

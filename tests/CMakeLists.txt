@@ -19,6 +19,9 @@ set(SW_SLOW_SUITES Trainer Cli ModelBench)
 # what a test area needs beyond its own library: the deployment tests make their scenes with the generator
 set(SW_TEST_EXTRA_LIBS_deploy sw_synth)
 
+# test_examples.cpp compiles an example program inside it (its main() macro'd out): alone in a unity build
+set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/deploy/test_examples.cpp" PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+
 file(GLOB _areas LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/*")
 foreach(area IN LISTS _areas)
   if(NOT IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${area}" OR area STREQUAL "python" OR area STREQUAL "fuzz"

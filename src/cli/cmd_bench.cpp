@@ -102,7 +102,7 @@ const std::map<std::string, std::function<int(BenchArgs&)>>& modes() {
   return m;
 }
 
-sw::cli::Register reg{{"bench", "Throughput benchmarks (prints one JSON object)",
+sw::cli::Register register_bench{{"bench", "Throughput benchmarks (prints one JSON object)",
                        [](CLI::App& app) -> std::function<int()> {
                          auto a = std::make_shared<BenchArgs>();
                          std::vector<std::string> names;

@@ -34,7 +34,7 @@ std::string pct(double fraction) {
 }
 
 
-int run(const CeilingArgs& a) {
+int run_ceiling(const CeilingArgs& a) {
   const sw::Config cfg = sw::load_config(a.cfg.paths, a.cfg.overrides);
   const std::string split = a.split.empty() ? cfg.data.val_split : a.split;
   sw::TemporalOptions temporal;
@@ -122,7 +122,7 @@ int run(const CeilingArgs& a) {
   return 0;
 }
 
-sw::cli::Register reg{
+sw::cli::Register register_ceiling{
     {"ceiling", "IoU / mIoU a config's point budget reaches with perfect points (every point at a GT voxel)",
      [](CLI::App& app) -> std::function<int()> {
        auto a = std::make_shared<CeilingArgs>();
@@ -132,7 +132,7 @@ sw::cli::Register reg{
            ->capture_default_str();
        app.add_option("--seed", a->seed, "seed of the placement's random order")->capture_default_str();
        app.add_option("--json", a->json_out, "write the table as JSON (percent) to this file");
-       return [a]() { return run(*a); };
+       return [a]() { return run_ceiling(*a); };
      }}};
 
 }  // namespace

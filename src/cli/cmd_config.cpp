@@ -10,7 +10,7 @@
 
 namespace {
 
-sw::cli::Register reg{{"config", "Show the resolved configuration or the reference of every key",
+sw::cli::Register register_config{{"config", "Show the resolved configuration or the reference of every key",
                        [](CLI::App& app) -> std::function<int()> {
                          app.require_subcommand(1);
                          auto opts = std::make_shared<sw::cli::ConfigOptions>();

@@ -266,7 +266,7 @@ int run_index(const DataArgs& a, const std::string& cache) {
   return 0;
 }
 
-sw::cli::Register reg{{"data", "Check a nuScenes/Occ3D dataset folder or inspect one sample",
+sw::cli::Register register_data{{"data", "Check a nuScenes/Occ3D dataset folder or inspect one sample",
                        [](CLI::App& app) -> std::function<int()> {
                          app.require_subcommand(1);
                          auto args = std::make_shared<DataArgs>();

@@ -15,7 +15,7 @@ struct EvalArgs {
   sw::EvalRunOptions run;
 };
 
-sw::cli::Register reg{{"eval", "Evaluate a checkpoint: 4D occupancy forecasting and planning tables",
+sw::cli::Register register_eval{{"eval", "Evaluate a checkpoint: 4D occupancy forecasting and planning tables",
                        [](CLI::App& app) -> std::function<int()> {
                          auto cfg = std::make_shared<sw::cli::ConfigOptions>();
                          auto a = std::make_shared<EvalArgs>();

@@ -115,7 +115,7 @@ int score_horizons(const EvalOccArgs& a, const sw::Config& cfg, sw::VisibilityMa
   return 0;
 }
 
-sw::cli::Register reg{
+sw::cli::Register register_eval_occ{
     {"eval-occ", "Score saved occupancy predictions against Occ3D-nuScenes ground truth (mIoU / IoU)",
      [](CLI::App& app) -> std::function<int()> {
        auto a = std::make_shared<EvalOccArgs>();

@@ -20,7 +20,7 @@ struct EvalPlanArgs {
   sw::cli::ConfigOptions cfg;
 };
 
-sw::cli::Register reg{
+sw::cli::Register register_eval_plan{
     {"eval-plan", "Score predicted ego trajectories: L2 and collision at 1/2/3 s (ST-P3 and UniAD protocols)",
      [](CLI::App& app) -> std::function<int()> {
        auto a = std::make_shared<EvalPlanArgs>();

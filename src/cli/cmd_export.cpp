@@ -22,7 +22,7 @@ struct ExportArgs {
   bool verify = false;
 };
 
-sw::cli::Register reg{
+sw::cli::Register register_export{
     {"export", "Export the inference path (images -> 7 occupancy grids + trajectory) as a TorchScript module",
      [](CLI::App& app) -> std::function<int()> {
        auto cfg = std::make_shared<sw::cli::ConfigOptions>();

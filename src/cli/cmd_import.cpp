@@ -11,7 +11,7 @@
 
 namespace {
 
-sw::cli::Register reg{
+sw::cli::Register register_import{
     {"import", "Import the reference (authors') checkpoint converted by scripts/convert_reference_checkpoint.py",
      [](CLI::App& app) -> std::function<int()> {
        auto cfg = std::make_shared<sw::cli::ConfigOptions>();

@@ -17,7 +17,7 @@ struct InferArgs {
   sw::InferOptions run;
 };
 
-sw::cli::Register reg{
+sw::cli::Register register_infer{
     {"infer", "Streaming inference over a scene: Occ3D predictions for every horizon, trajectories, latency",
      [](CLI::App& app) -> std::function<int()> {
        auto cfg = std::make_shared<sw::cli::ConfigOptions>();

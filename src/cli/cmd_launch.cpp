@@ -12,7 +12,7 @@ struct LaunchArgs {
   std::vector<std::string> command;
 };
 
-sw::cli::Register reg{{"launch", "Start N processes of a subcommand with torchrun's environment (one host)",
+sw::cli::Register register_launch{{"launch", "Start N processes of a subcommand with torchrun's environment (one host)",
                        [](CLI::App& app) -> std::function<int()> {
                          auto a = std::make_shared<LaunchArgs>();
                          app.add_option("--nproc,-n", a->nproc, "processes (one per device)")->required()->check(CLI::Range(1, 1024));

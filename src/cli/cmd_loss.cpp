@@ -54,14 +54,14 @@ torch::Tensor take(std::map<std::string, torch::Tensor>& m, const std::string& k
   return t.contiguous();
 }
 
-std::string num(double v) {
+std::string num9(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream os;
   os << std::setprecision(9) << v;
   return os.str();
 }
 
-int run(const LossArgs& a) {
+int run_loss(const LossArgs& a) {
   sw::Config c = sw::load_config(a.cfg.paths, a.cfg.overrides);
   c.model.dropout = 0.0;  // a training forward without dropout: the same terms on every call
   if (a.epoch < 1 || a.epoch > c.train.epochs)
@@ -128,8 +128,8 @@ int run(const LossArgs& a) {
 
   std::cout << "epoch " << a.epoch << " (" << (phase.pretrain ? "pretrain" : "finetune") << "), forecast steps "
             << phase.forecast_steps << ", batch " << B << "\n";
-  for (const auto& [k, v] : terms) std::cout << std::left << std::setw(18) << k << " " << num(v) << "\n";
-  std::cout << std::left << std::setw(18) << "total" << " " << num(total) << "\n";
+  for (const auto& [k, v] : terms) std::cout << std::left << std::setw(18) << k << " " << num9(v) << "\n";
+  std::cout << std::left << std::setw(18) << "total" << " " << num9(total) << "\n";
   std::cout << "queries per stamp:";
   for (auto n : per_stamp) std::cout << " " << n;
   std::cout << "\nTASS statistics added by the step: " << added.sum().item<int64_t>() << " matches\n";
@@ -154,7 +154,7 @@ int run(const LossArgs& a) {
   return 0;
 }
 
-sw::cli::Register reg{
+sw::cli::Register register_loss{
     {"loss", "Every weighted loss term of one training forward on a saved batch (reference names)",
      [](CLI::App& app) -> std::function<int()> {
        auto a = std::make_shared<LossArgs>();
@@ -171,7 +171,7 @@ sw::cli::Register reg{
            ->capture_default_str();
        app.add_option("--device", a->device, "cpu or cuda")->capture_default_str()->check(CLI::IsMember({"cpu", "cuda"}));
        app.add_option("--json", a->json_out, "write the terms, total, stamps and TASS statistics as JSON");
-       return [a]() { return run(*a); };
+       return [a]() { return run_loss(*a); };
      }}};
 
 }  // namespace

@@ -13,7 +13,7 @@ struct PlotArgs {
   sw::PlotOptions opts;
 };
 
-sw::cli::Register reg{{"plot", "Draw the learning curves of a training log (metrics.jsonl) to a PNG",
+sw::cli::Register register_plot{{"plot", "Draw the learning curves of a training log (metrics.jsonl) to a PNG",
                        [](CLI::App& app) -> std::function<int()> {
                          auto a = std::make_shared<PlotArgs>();
                          app.add_option("--log", a->log, "the trainer's <work_dir>/metrics.jsonl")->required();

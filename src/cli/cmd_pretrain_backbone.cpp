@@ -11,7 +11,7 @@
 
 namespace {
 
-sw::cli::Register reg{
+sw::cli::Register register_pretrain_backbone{
     {"pretrain-backbone",
      "Train the config's ResNet for per-pixel semantic segmentation on the synthetic semantic maps (the stand-in "
      "for an ImageNet/nuImages backbone); writes weights for model.backbone.pretrained",

@@ -10,7 +10,7 @@
 
 namespace {
 
-sw::cli::Register reg{
+sw::cli::Register register_synth{
     {"synth", "Generate a synthetic driving dataset in the nuScenes v1.0 + Occ3D on-disk layout",
      [](CLI::App& app) -> std::function<int()> {
        auto opt = std::make_shared<sw::synth::SynthOptions>();

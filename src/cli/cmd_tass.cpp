@@ -10,7 +10,7 @@
 
 namespace {
 
-sw::cli::Register reg{{"tass", "Temporal-Aware Self-Scheduling tools (docs/model.md §7)",
+sw::cli::Register register_tass{{"tass", "Temporal-Aware Self-Scheduling tools (docs/model.md §7)",
                        [](CLI::App& app) -> std::function<int()> {
                          app.require_subcommand(1);
                          auto* assign = app.add_subcommand(

@@ -5,7 +5,7 @@
 
 namespace {
 
-sw::cli::Register reg{{"train", "Train (or resume) a model from a YAML config",
+sw::cli::Register register_train{{"train", "Train (or resume) a model from a YAML config",
                        [](CLI::App& app) -> std::function<int()> {
                          auto cfg = std::make_shared<sw::cli::ConfigOptions>();
                          auto o = std::make_shared<sw::TrainOptions>();

@@ -12,7 +12,7 @@
 
 namespace {
 
-sw::cli::Register reg{
+sw::cli::Register register_visualize{
     {"visualize", "Pictures of saved predictions vs GT: BEV per horizon, trajectories, cameras, animated GIF",
      [](CLI::App& app) -> std::function<int()> {
        auto o = std::make_shared<sw::viz::VisualizeOptions>();

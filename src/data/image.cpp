@@ -19,6 +19,7 @@
 #endif
 
 #include "core/error.h"
+#include "data/uniform01.h"
 #include "io/jpeg.h"
 #include "io/json.h"
 
@@ -510,9 +511,6 @@ ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w) {
   return a;
 }
 
-namespace {
-double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
-}  // namespace
 
 ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
                             std::mt19937_64& rng) {

@@ -6,11 +6,12 @@
 #include <cstring>
 #include <vector>
 
+#include "data/uniform01.h"
+
 namespace sw {
 
 namespace {
 
-double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
 bool coin(std::mt19937_64& rng) { return (rng() >> 63) != 0; }  // randint(2)
 float uniform(std::mt19937_64& rng, double lo, double hi) { return static_cast<float>(lo + (hi - lo) * uniform01(rng)); }
 

@@ -8,6 +8,8 @@
 
 namespace sw::synth {
 
+constexpr double kPi = 3.14159265358979323846;
+
 struct Vec3 {
   double x = 0, y = 0, z = 0;
   Vec3() = default;

@@ -10,7 +10,6 @@
 namespace sw::synth {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 double deg(double d) { return d * kPi / 180.0; }
 double fmod_pos(double a, double m) {

@@ -10,8 +10,6 @@ namespace sw::synth {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 double wrap_angle(double a) {
   while (a > kPi) a -= 2 * kPi;
   while (a < -kPi) a += 2 * kPi;

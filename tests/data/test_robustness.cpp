@@ -25,7 +25,7 @@ using sw::test::TempDir;
 
 namespace {
 
-std::string load_error(const std::string& root) {
+std::string tables_load_error(const std::string& root) {
   try {
     NuScenesTables::load(root, "v1.0-synth");
   } catch (const DataError& e) {
@@ -124,7 +124,7 @@ TEST(Robustness, MoreTableDefectsNameFileAndRecord) {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3);
     edit(d / (std::string("v1.0-synth/") + c.file), c.from, c.to);
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find(c.expect), std::string::npos) << c.file << ": " << e;
   }
   // a NaN quaternion in a streamed pose, a zero quaternion in a calibration
@@ -138,7 +138,7 @@ TEST(Robustness, MoreTableDefectsNameFileAndRecord) {
     const bool pose = std::string(file) == "ego_pose.json";
     s.replace(a, b - a + 1, pose ? "\"rotation\": [NaN, 0, 0, 0]" : "\"rotation\": [0, 0, 0, 0]");
     sw::test::write_file(p, s);
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     const std::string want = pose ? "ego_pose.json: record 0 (token ep0_LIDAR_TOP): field 'rotation' is not a valid "
                                     "quaternion: [nan, 0, 0, 0]"
                                   : "calibrated_sensor.json: record 0 (token cs_CAM_FRONT): field 'rotation' is not a "
@@ -152,7 +152,7 @@ TEST(Robustness, MoreTableDefectsNameFileAndRecord) {
     std::string p = d / "v1.0-synth/sample_data.json";
     std::string s = sw::test::read_file(p);
     sw::test::write_file(p, s.substr(0, s.size() / 2));
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("sample_data.json: line "), std::string::npos) << e;
     EXPECT_NE(e.find("(byte "), std::string::npos) << e;
   }
@@ -161,7 +161,7 @@ TEST(Robustness, MoreTableDefectsNameFileAndRecord) {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3);
     sw::test::write_file(d / "v1.0-synth/scene.json", "[1, 2]");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("scene.json: record 0 is a JSON number, expected an object"), std::string::npos) << e;
   }
 }

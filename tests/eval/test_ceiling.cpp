@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "core/error.h"
+#include "core/occ_labels.h"
 #include "eval/ceiling.h"
 #include "eval/occ_metrics.h"
 #include "eval/voxelize.h"
@@ -10,8 +11,7 @@
 namespace {
 
 using sw::CeilingPlacement;
-
-constexpr uint8_t kFree = 17;
+using sw::occ::kFree;
 
 // a 40 x 40 voxel plane of driveable surface (11) at z = 5 plus a 6 x 6 x 6 car (4) standing on it
 torch::Tensor plane_and_box() {

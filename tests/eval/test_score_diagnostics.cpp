@@ -5,11 +5,12 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/occ_labels.h"
 #include "eval/score_diagnostics.h"
 
 namespace {
 
-constexpr int64_t kFree = 17;
+using sw::occ::kFree;
 
 // normalised position of the centre of voxel (i, j, k) for the default range (80 x 80 x 6.4 m, 0.4 m voxels)
 std::vector<float> voxel_centre_norm(int i, int j, int k) {

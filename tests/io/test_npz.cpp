@@ -19,7 +19,7 @@ std::array<int64_t, 18> histogram(const std::vector<uint8_t>& v) {
   for (uint8_t x : v) h[x]++;
   return h;
 }
-std::string error_of(const std::function<void()>& fn) { return sw::test::error_of<DataError>(fn); }
+std::string npz_error_of(const std::function<void()>& fn) { return sw::test::error_of<DataError>(fn); }
 }  // namespace
 
 TEST(Npz, RealOcc3DFrames) {
@@ -51,17 +51,17 @@ TEST(Npz, GenericMemberAccess) {
   EXPECT_EQ(flow.descr, "<f4");
   EXPECT_EQ(flow.shape, (std::vector<int64_t>{200, 200, 16, 2}));
   EXPECT_EQ(flow.data.size(), 200u * 200 * 16 * 2 * 4);
-  EXPECT_NE(error_of([&] { read_npy_member(cvpr_file(shared), "nope"); }).find("no member 'nope.npy'"),
+  EXPECT_NE(npz_error_of([&] { read_npy_member(cvpr_file(shared), "nope"); }).find("no member 'nope.npy'"),
             std::string::npos);
 }
 
 TEST(Npz, RefusesFlowFormat) {
   SW_REQUIRE_REALDATA(shared);
   std::string f = shared + "/realdata/Occupancy-Vis/demo_data/3D_occupancy_flow_data.npz";
-  std::string e = error_of([&] { read_occ3d_labels(f); });
+  std::string e = npz_error_of([&] { read_occ3d_labels(f); });
   EXPECT_NE(e.find("not an Occ3D labels.npz: member 'mask_lidar.npy' is missing"), std::string::npos) << e;
   EXPECT_NE(e.find("instances.npy"), std::string::npos) << e;
-  e = error_of([&] { read_occ3d_labels(f, false); });
+  e = npz_error_of([&] { read_occ3d_labels(f, false); });
   EXPECT_NE(e.find("member 'semantics.npy': dtype '<i4', expected '|u1' or '|b1'"), std::string::npos) << e;
 }
 
@@ -101,17 +101,17 @@ TEST(Npz, NpyHeaderVersionsAndBadHeaders) {
   uint32_t hl = static_cast<uint32_t>(header.size());
   v2 += std::string(reinterpret_cast<const char*>(&hl), 4) + header + std::string(24, '\0');
   EXPECT_EQ(parse_npy(v2, "x").shape, a.shape);
-  EXPECT_NE(error_of([&] { parse_npy("garbage!!!!", "g.npy"); }).find("g.npy: not a .npy array"), std::string::npos);
+  EXPECT_NE(npz_error_of([&] { parse_npy("garbage!!!!", "g.npy"); }).find("g.npy: not a .npy array"), std::string::npos);
   std::string truncated = v1.substr(0, v1.size() - 1);
-  EXPECT_NE(error_of([&] { parse_npy(truncated, "t.npy"); }).find("truncated array data: shape (2, 3) of '<f4' needs 24"),
+  EXPECT_NE(npz_error_of([&] { parse_npy(truncated, "t.npy"); }).find("truncated array data: shape (2, 3) of '<f4' needs 24"),
             std::string::npos);
   std::string bad = v1;
   bad.replace(bad.find("'shape'"), 7, "'shapx'");
-  EXPECT_NE(error_of([&] { parse_npy(bad, "b.npy"); }).find("bad .npy header (unexpected key 'shapx')"),
+  EXPECT_NE(npz_error_of([&] { parse_npy(bad, "b.npy"); }).find("bad .npy header (unexpected key 'shapx')"),
             std::string::npos);
   std::string v9 = v1;
   v9[6] = 9;
-  EXPECT_NE(error_of([&] { parse_npy(v9, "v.npy"); }).find("unsupported .npy format version 9"), std::string::npos);
+  EXPECT_NE(npz_error_of([&] { parse_npy(v9, "v.npy"); }).find("unsupported .npy format version 9"), std::string::npos);
 }
 
 TEST(Npz, CorruptedCopiesOfRealFile) {
@@ -120,20 +120,20 @@ TEST(Npz, CorruptedCopiesOfRealFile) {
   std::string good = sw::test::read_file(cvpr_file(shared));
   // truncated: cut in the middle of the archive (the central directory is lost)
   sw::test::write_file(d / "trunc.npz", good.substr(0, good.size() / 2));
-  std::string e = error_of([&] { read_occ3d_labels(d / "trunc.npz"); });
+  std::string e = npz_error_of([&] { read_occ3d_labels(d / "trunc.npz"); });
   EXPECT_NE(e.find("trunc.npz: not a ZIP/.npz archive or truncated"), std::string::npos) << e;
   // flipped bytes inside the first member's deflate stream
   std::string corrupt = good;
   for (size_t i = 200; i < 260; ++i) corrupt[i] = static_cast<char>(corrupt[i] ^ 0x5A);
   sw::test::write_file(d / "corrupt.npz", corrupt);
-  e = error_of([&] { read_occ3d_labels(d / "corrupt.npz"); });
+  e = npz_error_of([&] { read_occ3d_labels(d / "corrupt.npz"); });
   EXPECT_NE(e.find("corrupt.npz member 'semantics.npy'"), std::string::npos) << e;
   EXPECT_TRUE(e.find("corrupt DEFLATE") != std::string::npos || e.find("CRC-32") != std::string::npos) << e;
   // not a zip at all
   sw::test::write_file(d / "text.npz", std::string(100, 'x'));
-  e = error_of([&] { read_occ3d_labels(d / "text.npz"); });
+  e = npz_error_of([&] { read_occ3d_labels(d / "text.npz"); });
   EXPECT_NE(e.find("text.npz: not a ZIP/.npz archive"), std::string::npos) << e;
-  EXPECT_NE(error_of([&] { read_occ3d_labels(d / "absent.npz"); }).find("absent.npz: cannot open file"),
+  EXPECT_NE(npz_error_of([&] { read_occ3d_labels(d / "absent.npz"); }).find("absent.npz: cannot open file"),
             std::string::npos);
   // wrong shape
   NpyArray s;
@@ -141,13 +141,13 @@ TEST(Npz, CorruptedCopiesOfRealFile) {
   s.shape = {200, 200, 8};
   s.data.assign(200 * 200 * 8, 17);
   write_npz(d / "shape.npz", {{"semantics", s}, {"mask_lidar", s}, {"mask_camera", s}});
-  e = error_of([&] { read_occ3d_labels(d / "shape.npz"); });
+  e = npz_error_of([&] { read_occ3d_labels(d / "shape.npz"); });
   EXPECT_NE(e.find("shape (200, 200, 8), expected (200, 200, 16)"), std::string::npos) << e;
   // label out of range
   std::vector<uint8_t> sem(occ::kGridVoxels, 17);
   sem[7] = 18;
   write_occ3d_labels(d / "range.npz", sem);
-  e = error_of([&] { read_occ3d_labels(d / "range.npz"); });
+  e = npz_error_of([&] { read_occ3d_labels(d / "range.npz"); });
   EXPECT_NE(e.find("value 18 at voxel 7 exceeds 17"), std::string::npos) << e;
 }
 

@@ -21,7 +21,7 @@ namespace {
 const char* kWorkerVar = "SW_DP_WORKER_DIR";  // set for the spawned processes: their work_dir
 const char* kDataVar = "SW_DP_DATA";          // the dataset the parent generated
 
-bool is_worker() { return std::getenv(kWorkerVar) != nullptr; }
+bool is_dp_worker() { return std::getenv(kWorkerVar) != nullptr; }
 
 /// The tiny model, dropout 0 (the only randomness of a training forward), `batch` samples per process;
 /// 3 epochs (pretraining + 2 finetuning epochs with forecasts, temporal mask and TASS) of 4 samples. BatchNorm
@@ -54,7 +54,7 @@ std::map<std::string, torch::Tensor> params_of(const std::string& ckpt, const Co
 
 // Runs inside each of the two processes that DataParallel.TwoProcessesMatchOneWithDoubleBatch starts.
 TEST(DataParallelWorker, TrainBatchOne) {
-  if (!is_worker()) GTEST_SKIP() << "runs only inside the processes started by DataParallel.TwoProcesses...";
+  if (!is_dp_worker()) GTEST_SKIP() << "runs only inside the processes started by DataParallel.TwoProcesses...";
   Config c = dp_config(std::getenv(kDataVar), std::getenv(kWorkerVar), 1);
   TrainOptions o;
   o.progress = false;
@@ -65,7 +65,7 @@ TEST(DataParallelWorker, TrainBatchOne) {
 }
 
 TEST(DataParallel, TwoProcessesMatchOneWithDoubleBatch) {
-  if (is_worker()) GTEST_SKIP() << "parent-only test";
+  if (is_dp_worker()) GTEST_SKIP() << "parent-only test";
   bool gloo = false;
   for (const auto& b : available_backends()) gloo = gloo || b == "gloo";
   if (!gloo) GTEST_SKIP() << "this build has no Gloo backend";

@@ -11,10 +11,10 @@
 namespace sw {
 namespace {
 
-bool is_worker() { return std::getenv("SW_DIST_WORKER") != nullptr; }
+bool is_dist_worker() { return std::getenv("SW_DIST_WORKER") != nullptr; }
 
 TEST(DistEnv, ReadsTorchrunVariables) {
-  if (is_worker()) GTEST_SKIP() << "parent-only test";
+  if (is_dist_worker()) GTEST_SKIP() << "parent-only test";
   setenv("WORLD_SIZE", "4", 1);
   setenv("RANK", "2", 1);
   setenv("LOCAL_RANK", "1", 1);
@@ -36,7 +36,7 @@ TEST(DistEnv, ReadsTorchrunVariables) {
 
 // Runs inside each of two spawned processes.
 TEST(DistributedWorker, GlooCollectives) {
-  if (!is_worker()) GTEST_SKIP() << "runs only inside the processes started by Distributed.TwoGlooProcesses";
+  if (!is_dist_worker()) GTEST_SKIP() << "runs only inside the processes started by Distributed.TwoGlooProcesses";
   DistEnv env = DistEnv::from_env();
   auto c = make_collective(env, torch::kCPU, "gloo");
   ASSERT_EQ(c->world_size(), 2);
@@ -60,7 +60,7 @@ TEST(DistributedWorker, GlooCollectives) {
 }
 
 TEST(Distributed, TwoGlooProcesses) {
-  if (is_worker()) GTEST_SKIP() << "parent-only test";
+  if (is_dist_worker()) GTEST_SKIP() << "parent-only test";
   bool gloo = false;
   for (const auto& b : available_backends()) gloo = gloo || b == "gloo";
   if (!gloo) GTEST_SKIP() << "this build has no Gloo backend";

@@ -66,7 +66,7 @@ void expect_bit_equal(const std::vector<torch::Tensor>& a, const std::vector<tor
                                           << (a[i] - b[i]).abs().max().item<double>();
 }
 
-const optim::AdamWParamState& state_of(optim::Optimizer& o, const torch::Tensor& p) {
+const optim::AdamWParamState& adamw_state_of(optim::Optimizer& o, const torch::Tensor& p) {
   return static_cast<const optim::AdamWParamState&>(*o.state().at(compat::optimizer_state_key(o.state(), p)));
 }
 
@@ -80,9 +80,9 @@ TEST(MultiTensorAdamW, OneStepEqualsTheHandComputedUpdate) {
   p.mutable_grad() = torch::full({1}, 0.5);
   o.step();
   EXPECT_NEAR(p.item<double>(), 0.899, 1e-6);
-  EXPECT_EQ(state_of(o, p).step(), 1);
-  EXPECT_NEAR(state_of(o, p).exp_avg().item<double>(), 0.05, 1e-8);
-  EXPECT_NEAR(state_of(o, p).exp_avg_sq().item<double>(), 0.00025, 1e-10);
+  EXPECT_EQ(adamw_state_of(o, p).step(), 1);
+  EXPECT_NEAR(adamw_state_of(o, p).exp_avg().item<double>(), 0.05, 1e-8);
+  EXPECT_NEAR(adamw_state_of(o, p).exp_avg_sq().item<double>(), 0.00025, 1e-10);
 }
 
 TEST(MultiTensorAdamW, EqualsLibTorchAdamWBitForBitOnTheCpu) {
@@ -100,15 +100,15 @@ TEST(MultiTensorAdamW, EqualsLibTorchAdamWBitForBitOnTheCpu) {
   // same per-tensor state, including the step count of the tensor that had no gradient in steps 0 and 1
   ASSERT_EQ(mt.state().size(), ref.state().size());
   for (size_t i = 0; i < pa.size(); ++i) {
-    const auto& sa = state_of(mt, pa[i]);
-    const auto& sb = state_of(ref, pb[i]);
+    const auto& sa = adamw_state_of(mt, pa[i]);
+    const auto& sb = adamw_state_of(ref, pb[i]);
     EXPECT_EQ(sa.step(), sb.step()) << i;
     EXPECT_TRUE(torch::equal(sa.exp_avg(), sb.exp_avg())) << i;
     EXPECT_TRUE(torch::equal(sa.exp_avg_sq(), sb.exp_avg_sq())) << i;
   }
-  EXPECT_EQ(state_of(mt, pa[4]).step(), 4);
-  EXPECT_EQ(state_of(mt, pa[0]).step(), 6);
-  EXPECT_TRUE(state_of(mt, pa[2]).exp_avg().is_contiguous(torch::MemoryFormat::ChannelsLast));
+  EXPECT_EQ(adamw_state_of(mt, pa[4]).step(), 4);
+  EXPECT_EQ(adamw_state_of(mt, pa[0]).step(), 6);
+  EXPECT_TRUE(adamw_state_of(mt, pa[2]).exp_avg().is_contiguous(torch::MemoryFormat::ChannelsLast));
   // the parameters moved (the test would pass trivially on a no-op step otherwise)
   const std::vector<torch::Tensor> start = make_params(3);
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_FALSE(torch::equal(pa[i], start[i])) << i;
@@ -143,7 +143,7 @@ TEST(MultiTensorAdamW, StateTravelsThroughLibTorchSaveAndLoadBothWays) {
     a.load_from(first);
     o.load(a);
     ASSERT_EQ(o.state().size(), 5u);
-    EXPECT_EQ(state_of(o, p[0]).step(), 3);
+    EXPECT_EQ(adamw_state_of(o, p[0]).step(), 3);
     set_grads(p, 3);
     o.step();
     torch::serialize::OutputArchive b;
@@ -156,8 +156,8 @@ TEST(MultiTensorAdamW, StateTravelsThroughLibTorchSaveAndLoadBothWays) {
     b.load_from(second);
     o.load(b);
     ASSERT_EQ(o.state().size(), 5u);
-    EXPECT_EQ(state_of(o, p[0]).step(), 4);
-    EXPECT_EQ(state_of(o, p[4]).step(), 2);
+    EXPECT_EQ(adamw_state_of(o, p[0]).step(), 4);
+    EXPECT_EQ(adamw_state_of(o, p[4]).step(), 2);
     set_grads(p, 4);
     o.step();
   }
@@ -217,13 +217,13 @@ TEST(MultiTensorAdamW, ZeroGradsKeepsGradientsDefinedSoUnusedParametersStillDeca
     }
     // a step on the zeroed gradients still decays and moves on the momentum: for the scalar tensor 3,
     // p <- p (1 - lr wd) - lr / bc1 * m / (sqrt(v / bc2) + eps) with m, v after step 2 (g = 0)
-    const auto& st = state_of(o, p[3]);
+    const auto& st = adamw_state_of(o, p[3]);
     const double m = st.exp_avg().item<double>() * 0.9, v = st.exp_avg_sq().item<double>() * 0.999;
     const double bc1 = 1 - 0.9 * 0.9, bc2 = 1 - 0.999 * 0.999;
     const double expect = p[3].item<double>() * (1 - 0.1 * 0.5) - 0.1 / bc1 * m / (std::sqrt(v / bc2) + 1e-8);
     o.step();
     EXPECT_NEAR(p[3].item<double>(), expect, 1e-5 * std::abs(expect) + 1e-7);
-    EXPECT_EQ(state_of(o, p[3]).step(), 2);
+    EXPECT_EQ(adamw_state_of(o, p[3]).step(), 2);
     // a gradient that carries autograd history is detached, as LibTorch 1.13's zero_grad does
     torch::Tensor w = torch::full({}, 2.0, torch::requires_grad());
     p[0].mutable_grad() = torch::ones_like(p[0]) * w;
