@@ -15,7 +15,7 @@ stage() {  # stage N/7 with what it does and how long it takes on 2 cores
 }
 stage 1 "installing missing Debian packages" "a few minutes on a fresh machine, else instant"
 "$ROOT/scripts/install_deps.sh"
-stage 2 "building the sparseworld program" "about 15 min on 2 cores the first time, seconds after that"
+stage 2 "building the sparseworld program" "about 6 min on 2 cores the first time, seconds after that"
 SW_TARGETS=sparseworld SW_BUILD_QUIET=1 "$ROOT/scripts/build.sh"
 BIN="${SW_BUILD_DIR:-$ROOT/build}/sparseworld"
 DATA="${SW_DEMO_DATA:-data/synth}"
