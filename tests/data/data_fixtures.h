@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
+#include "data/nuscenes_tables.h"
 #include "test_util.h"
 
 namespace sw::test {
@@ -165,6 +167,11 @@ inline void write_tiny_tables(const std::string& dir, int n, const std::string& 
   write_file(dir + "/category.json", category);
   write_file(dir + "/instance.json", instance);
   write_file(dir + "/sample_annotation.json", ann);
+}
+
+/// The DataError message of loading the tables at `root` (version v1.0-synth), "(no error)" when they load.
+inline std::string tables_load_error(const std::string& root) {
+  return error_of<DataError>([&] { NuScenesTables::load(root, "v1.0-synth"); }, "(no error)");
 }
 
 }  // namespace sw::test

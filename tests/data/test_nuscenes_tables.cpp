@@ -7,6 +7,7 @@
 #include "test_util.h"
 
 using namespace sw;
+using sw::test::tables_load_error;
 using sw::test::TempDir;
 using sw::test::write_file;
 
@@ -48,15 +49,6 @@ TEST(NuScenesTables, RealMiniExtract) {
   EXPECT_THROW(t.sample_index("no-such-token"), DataError);
 }
 
-static std::string load_error(const std::string& root) {
-  try {
-    NuScenesTables::load(root, "v1.0-synth");
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 TEST(NuScenesTables, TinyHandMadeTables) {
   TempDir d;
   sw::test::write_tiny_tables(d / "v1.0-synth", 3);
@@ -73,25 +65,25 @@ TEST(NuScenesTables, ErrorsNameFileAndToken) {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3);
     std::filesystem::remove(d / "v1.0-synth/ego_pose.json");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("ego_pose.json: required nuScenes table is missing"), std::string::npos) << e;
   }
   {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3, "dangling_scene");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("sample.json: record 1 (token s1): field 'scene_token' = 'nope'"), std::string::npos) << e;
   }
   {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3, "duplicate_sample");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("sample.json: record 2 (token s1): duplicate token"), std::string::npos) << e;
   }
   {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3, "nan_pose");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("ego_pose.json: record 0 (token ep0_LIDAR_TOP): field 'translation' is not finite"),
               std::string::npos)
         << e;
@@ -99,7 +91,7 @@ TEST(NuScenesTables, ErrorsNameFileAndToken) {
   {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3, "dangling_pose");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("sample_data sd0_LIDAR_TOP: ego_pose_token 'missing' is not a token of ego_pose.json"),
               std::string::npos)
         << e;
@@ -107,12 +99,12 @@ TEST(NuScenesTables, ErrorsNameFileAndToken) {
   {
     TempDir d;
     sw::test::write_tiny_tables(d / "v1.0-synth", 3, "bad_json");
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("sensor.json: line"), std::string::npos) << e;
   }
   {
     TempDir d;
-    std::string e = load_error(d.path.string());
+    std::string e = tables_load_error(d.path.string());
     EXPECT_NE(e.find("nuScenes table folder not found"), std::string::npos) << e;
   }
 }

@@ -21,18 +21,10 @@
 #include "test_util.h"
 
 using namespace sw;
+using sw::test::tables_load_error;
 using sw::test::TempDir;
 
 namespace {
-
-std::string tables_load_error(const std::string& root) {
-  try {
-    NuScenesTables::load(root, "v1.0-synth");
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 /// Replace the first occurrence of `from` in <dir>/<file> by `to`.
 void edit(const std::string& path, const std::string& from, const std::string& to) {
