@@ -20,6 +20,8 @@ struct LossConfig {
   double focal_alpha = 0.25;
   double empty_dist_thr = 0.2;
   double empty_weight = 3.0;
+  std::vector<int64_t> half_weight_labels = {11, 15, 16};  ///< GT labels whose point weight is scaled (reference)
+  double half_weight = 0.5;
   std::vector<double> cls_weights = {3, 2, 3, 2, 2, 3, 3, 2, 3, 2, 2, 1, 2, 1, 1, 1, 1};
   double traj_weight = 1.0;
   int64_t nn_chunk = 4096;            ///< rows per chunk in the CPU nearest-neighbour search
@@ -33,6 +35,9 @@ struct LossConfig {
     v.field("focal_alpha", focal_alpha, "focal alpha", cfg::between(0, 1));
     v.field("empty_dist_thr", empty_dist_thr, "GT points farther than this from their match get empty_weight", cfg::at_least(0));
     v.field("empty_weight", empty_weight, "weight of far GT points", cfg::at_least(0));
+    v.field("half_weight_labels", half_weight_labels, "GT labels whose GT-side point weight is half_weight",
+            cfg::between(0, 16));
+    v.field("half_weight", half_weight, "GT-side point weight of half_weight_labels", cfg::at_least(0));
     v.field("cls_weights", cls_weights, "per-logit-column class weights (17)", cfg::at_least(0));
     v.field("traj_weight", traj_weight, "trajectory loss weight", cfg::at_least(0));
     v.field("nn_chunk", nn_chunk, "rows per chunk of the CPU nearest-neighbour search", cfg::between(1, 1 << 24));

@@ -52,6 +52,8 @@ PointSetLossOptions loss_options_from(const LossConfigT& c) {
   o.focal_alpha = c.focal_alpha;
   o.empty_dist_thr = c.empty_dist_thr;
   o.empty_weight = c.empty_weight;
+  o.half_weight_labels = c.half_weight_labels;
+  o.half_weight = c.half_weight;
   o.cls_weights = c.cls_weights;
   o.nn.chunk(c.nn_chunk);
   return o;

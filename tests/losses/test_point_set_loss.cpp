@@ -113,6 +113,20 @@ TEST(PointSetLoss, GtPointWeights) {
   EXPECT_TRUE(torch::allclose(w, torch::tensor({1.0, 3.0, 0.5, 1.5, 3.0}, torch::kDouble))) << w;
 }
 
+TEST(PointSetLoss, GtPointWeightsConfigurableLabels) {
+  // train.loss.half_weight_labels = [4], half_weight = 2: only the car points are scaled, by 2; 15 and 16 keep 1 / 3
+  const torch::Tensor gt = t2({{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}}, torch::kDouble);
+  const torch::Tensor pred = t2({{0.2, 0, 0}, {0.3, 0, 0}, {0, 0, 0.1}, {0, 1, 0}, {0, 1, 0}}, torch::kDouble);
+  PointSetLossOptions o;
+  o.half_weight_labels = {4};
+  o.half_weight = 2.0;
+  const torch::Tensor w = gt_point_weights(gt, pred, labels({4, 4, 15, 16, 12}), o);
+  EXPECT_TRUE(torch::allclose(w, torch::tensor({2.0, 6.0, 1.0, 3.0, 3.0}, torch::kDouble))) << w;
+  o.half_weight_labels.clear();  // none scaled
+  const torch::Tensor w0 = gt_point_weights(gt, pred, labels({4, 4, 15, 16, 12}), o);
+  EXPECT_TRUE(torch::allclose(w0, torch::tensor({1.0, 3.0, 1.0, 3.0, 3.0}, torch::kDouble))) << w0;
+}
+
 TEST(PointSetLoss, FiniteDifferenceGradient) {
   // Random sets in float64; a perturbation of 1e-6 m changes no match and crosses no weight threshold
   // (checked: the matches are recomputed and must be unchanged).

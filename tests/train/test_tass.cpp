@@ -400,13 +400,19 @@ TEST(LossOptions, FilledFromTrainLossConfig) {
   EXPECT_EQ(d.empty_dist_thr, ref.empty_dist_thr);
   EXPECT_EQ(d.empty_weight, ref.empty_weight);
   EXPECT_EQ(d.cls_weights, ref.cls_weights);
+  EXPECT_EQ(d.half_weight_labels, ref.half_weight_labels);
+  EXPECT_EQ(d.half_weight, ref.half_weight);
   EXPECT_EQ(d.nn.chunk(), ref.nn.chunk());
   c.chamfer = PointLoss::kSquaredL2;
   c.empty_weight = 5;
+  c.half_weight_labels = {4, 15};
+  c.half_weight = 2.0;
   c.nn_chunk = 128;
   const PointSetLossOptions o = loss_options_from(c);
   EXPECT_EQ(o.chamfer, PointLoss::kSquaredL2);
   EXPECT_EQ(o.empty_weight, 5.0);
+  EXPECT_EQ(o.half_weight_labels, (std::vector<int64_t>{4, 15}));
+  EXPECT_EQ(o.half_weight, 2.0);
   EXPECT_EQ(o.nn.chunk(), 128);
 }
 
