@@ -33,17 +33,23 @@ if ! configure "$@" >> "$LOG" 2>&1; then
 fi
 start=$(date +%s)
 set +e
-cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}" "${TARGETS[@]}" 2>&1 | tee -a "$LOG" |
-  awk -v start="$start" '
-    /^\[[0-9]+\/[0-9]+\]/ {
-      split(substr($1, 2, length($1) - 2), nm, "/"); n = nm[1]; m = nm[2]
-      el = systime() - start
-      eta = (n > 3) ? sprintf(", about %d min left", (el * (m - n) / n + 59) / 60) : ""
-      f = $NF; sub(".*/src/", "src/", f); sub(".*/tests/", "tests/", f)
-      printf "\r\033[K  build: %d/%d steps, %d:%02d elapsed%s  %s", n, m, el / 60, el % 60, eta, substr(f, 1, 50)
-      fflush()
-    }
-    END { printf "\r\033[K" }'
+# the progress line is drawn by bash, not awk: mawk (Debian's default awk) reads a pipe in large blocks, so its line
+# appeared only once the build had finished
+progress() {
+  local line n m el eta f now
+  while IFS= read -r line; do
+    [[ "$line" =~ ^\[([0-9]+)/([0-9]+)\] ]] || continue
+    n=${BASH_REMATCH[1]}; m=${BASH_REMATCH[2]}
+    printf -v now '%(%s)T' -1
+    el=$(( now - start ))
+    eta=""
+    [ "$n" -gt 3 ] && eta=", about $(( (el * (m - n) / n + 59) / 60 )) min left"
+    f=${line##* }; f=${f/#*\/src\//src/}; f=${f/#*\/tests\//tests/}
+    printf "\r\033[K  build: %d/%d steps, %d:%02d elapsed%s  %s" "$n" "$m" $(( el / 60 )) $(( el % 60 )) "$eta" "${f:0:50}"
+  done
+  printf "\r\033[K"
+}
+cmake --build "$BUILD" -j "${SW_JOBS:-$(nproc)}" "${TARGETS[@]}" 2>&1 | tee -a "$LOG" | progress
 rc=${PIPESTATUS[0]}
 set -e
 if [ "$rc" -ne 0 ]; then
