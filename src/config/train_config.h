@@ -20,7 +20,7 @@ struct LossConfig {
   double focal_alpha = 0.25;
   double empty_dist_thr = 0.2;
   double empty_weight = 3.0;
-  std::vector<int64_t> half_weight_labels = {11, 15, 16};  ///< GT labels whose point weight is scaled (reference)
+  std::vector<int64_t> half_weight_labels = {11, 15, 16};  ///< GT labels whose point weight is scaled (docs/model.md §6.1)
   double half_weight = 0.5;
   std::vector<double> cls_weights = {3, 2, 3, 2, 2, 3, 3, 2, 3, 2, 2, 1, 2, 1, 1, 1, 1};
   double traj_weight = 1.0;
