@@ -11,6 +11,7 @@
 #include "cli/registry.h"
 #include "config/config.h"
 #include "core/error.h"
+#include "core/strings.h"
 #include "data/sample.h"
 #include "losses/loss_options.h"
 #include "models/reference_names.h"
@@ -54,12 +55,8 @@ torch::Tensor take(std::map<std::string, torch::Tensor>& m, const std::string& k
   return t.contiguous();
 }
 
-std::string num9(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os << std::setprecision(9) << v;
-  return os.str();
-}
+// the printed terms read as the JSON ones (json::Writer::number(v, 9))
+std::string num9(double v) { return std::isfinite(v) ? sw::format_significant(v, 9) : "null"; }
 
 int run_loss(const LossArgs& a) {
   sw::Config c = sw::load_config(a.cfg.paths, a.cfg.overrides);

@@ -18,6 +18,10 @@ std::string join(const std::vector<std::string>& parts, std::string_view sep);
 /// Shortest decimal text that parses back to exactly `v` ("0.1", not "0.10000000000000001").
 std::string format_double(double v);
 
+/// `v` with `digits` significant digits, as printf's %.*g and an ostream's precision(digits) write it ("0.333",
+/// "2.5e-05", "inf", "nan").
+std::string format_significant(double v, int digits);
+
 /// A number as a person writes it in a message: integers without a decimal point ("1", "100000", "-1"), others
 /// as format_double ("0.01", "2.5e-05"), infinities as "inf" / "-inf".
 std::string readable_number(double v);

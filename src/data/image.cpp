@@ -511,7 +511,6 @@ ImageAug test_augmentation(int src_h, int src_w, int in_h, int in_w) {
   return a;
 }
 
-
 ImageAug train_augmentation(int src_h, int src_w, int in_h, int in_w, double lo, double hi, bool rand_flip,
                             std::mt19937_64& rng) {
   ImageAug a;

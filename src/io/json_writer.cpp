@@ -1,7 +1,6 @@
 #include "io/json_writer.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "core/error.h"
 #include "core/strings.h"
@@ -92,11 +91,7 @@ Writer& Writer::value(bool b) { return raw(b ? "true" : "false"); }
 Writer& Writer::null() { return raw("null"); }
 
 Writer& Writer::number(double v, int significant_digits) {
-  if (!std::isfinite(v)) return null();
-  std::ostringstream os;
-  os.precision(significant_digits);
-  os << v;
-  return raw(os.str());
+  return std::isfinite(v) ? raw(format_significant(v, significant_digits)) : null();
 }
 
 Writer& Writer::number(double v) { return std::isfinite(v) ? raw(format_double(v)) : null(); }
