@@ -34,6 +34,11 @@ sw::cli::Register register_pretrain_backbone{
        app.add_flag("!--no-photometric", o->photometric,
                     "no photometric jitter (by default the training images get data.augment's jitter, whatever "
                     "data.augment.photometric says)");
+       app.add_option("--depth-weight", o->depth_weight,
+                      "also train a depth head (per-cell camera-frame depth in log-spaced bins, from the semantic "
+                      "maps' depth member) at this loss weight; 0 = none")
+           ->capture_default_str()
+           ->check(sw::cli::at_least(0.0));
        app.add_option("--json", *json, "also write the report (losses, held-out pixel accuracy and IoU) to this file");
        return [cfg, o, json]() {
          const sw::Config c = sw::load_config(cfg->paths, cfg->overrides);

@@ -31,7 +31,8 @@ sw::cli::Register register_synth{
                       "last scenes listed in splits/val.txt, the rest in train.txt (-1: a quarter, none for one scene)")
            ->capture_default_str();
        app.add_flag("!--no-semantic-maps", opt->semantic_maps,
-                    "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes pretrain-backbone learns from)");
+                    "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes and depths pretrain-backbone "
+                    "learns from)");
        app.add_flag("--lidar", opt->lidar_files, "also write samples/LIDAR_TOP/*.pcd.bin (float32 x 5, lidar frame)");
        app.add_flag("--overwrite", opt->overwrite,
                     "replace the synthetic world in a non-empty --out (refused if the folder holds anything else)");

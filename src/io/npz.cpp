@@ -395,6 +395,21 @@ NpyArray uint8_array(std::vector<int64_t> shape, std::vector<uint8_t> data) {
   return a;
 }
 
+NpyArray uint16_array(std::vector<int64_t> shape, const std::vector<uint16_t>& data) {
+  NpyArray a;
+  a.descr = "<u2";
+  a.item_size = 2;
+  a.shape = std::move(shape);
+  SW_CHECK(a.numel() == static_cast<int64_t>(data.size()), "npy: data size ", data.size(), " != product of shape ",
+           a.shape_str(), " (", a.numel(), ")");
+  a.data.resize(data.size() * 2);
+  for (size_t i = 0; i < data.size(); ++i) {  // little-endian whatever the host
+    a.data[2 * i] = uint8_t(data[i] & 0xff);
+    a.data[2 * i + 1] = uint8_t(data[i] >> 8);
+  }
+  return a;
+}
+
 void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
                bool deflate) {
   write_file_bytes(path, npz_bytes(members, deflate));

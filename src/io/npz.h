@@ -52,6 +52,9 @@ std::string npz_bytes(const std::vector<std::pair<std::string, NpyArray>>& membe
 /// A uint8 array ('|u1', C order) of `shape`; throws sw::Error when data.size() is not the product of the shape.
 NpyArray uint8_array(std::vector<int64_t> shape, std::vector<uint8_t> data);
 
+/// A little-endian uint16 array ('<u2', C order) of `shape`; throws sw::Error as uint8_array.
+NpyArray uint16_array(std::vector<int64_t> shape, const std::vector<uint16_t>& data);
+
 /// Write npz_bytes(members, deflate) to `path` (parent folders created).
 void write_npz(const std::string& path, const std::vector<std::pair<std::string, NpyArray>>& members,
                bool deflate = true);

@@ -420,8 +420,9 @@ void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRende
   if (opt.semantic_maps)
     for (size_t c = 0; c < r.cams.size(); ++c) {
       const CameraImage& im = r.images[c];
+      const std::vector<int64_t> hw = {int64_t(im.height), int64_t(im.width)};
       write_file_bytes((out / semantic_map_filename(sensor_filename(opt, s, r.cams[c].channel, ts, ".jpg"))).string(),
-                  npz_bytes({{"semantics", {int64_t(im.height), int64_t(im.width)}, &im.cls}}));
+                       npz_bytes({{"semantics", hw, &im.cls}, {"depth", hw, nullptr, &im.depth_dm}}));
     }
   if (opt.lidar_files) {
     Pose e2l = lidar_to_ego().inverse();

@@ -1,9 +1,9 @@
 // `sparseworld synth`: writes a synthetic dataset in the nuScenes v1.0 + Occ3D on-disk layout (docs/synth.md):
 //   <out>/v1.0-synth/*.json, <out>/samples/CAM_*/*.jpg, <out>/gts/<scene>/<sample_token>/labels.npz,
 //   optionally <out>/samples/LIDAR_TOP/*.pcd.bin, <out>/splits/{train,val}.txt (scene names), and per camera image
-//   a semantic map <out>/semantic/samples/CAM_*/*.npz (the image's path with .npz for .jpg; one uint8 member
-//   `semantics`, height x width, the Occ3D class of the surface each pixel sees, 17 = sky), the 2-D labels of
-//   `sparseworld pretrain-backbone`.
+//   a semantic map <out>/semantic/samples/CAM_*/*.npz (the image's path with .npz for .jpg; height x width members
+//   `semantics`, uint8, the Occ3D class of the surface each pixel sees, 17 = sky, and `depth`, uint16, that
+//   surface's camera-frame depth in decimetres, 0 = sky), the 2-D labels of `sparseworld pretrain-backbone`.
 // The world is written into a new folder next to <out> (<out>.tmp-XXXXXX, same file system) and moved into place
 // when complete, so <out> never holds half a world or a mix of two.
 #pragma once
@@ -27,7 +27,7 @@ struct SynthOptions {
   int jpeg_quality = 90;
   bool lidar_files = false;  ///< write samples/LIDAR_TOP/*.pcd.bin (float32 x 5 per point, lidar frame)
   int lidar_azimuth_steps = 1024;
-  bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class of each camera image)
+  bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class and depth of each camera image)
   int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
   /// Replace a synthetic world already in `out`. Without it a non-empty `out` is a ConfigError. With it, `out` may
   /// hold only what a world consists of (table folders whose log.json sparseworld synth wrote, samples/, sweeps/,

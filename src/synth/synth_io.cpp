@@ -13,8 +13,8 @@ std::string npy_bytes(const std::vector<int64_t>& shape, const std::vector<uint8
 std::string npz_bytes(const std::vector<NpyMember>& members) {
   std::vector<std::pair<std::string, NpyArray>> arrays;
   for (const NpyMember& m : members) {
-    SW_CHECK(m.data, "synth: npz member ", m.name, " has no data");
-    arrays.emplace_back(m.name, uint8_array(m.shape, *m.data));
+    SW_CHECK(m.data || m.data_u16, "synth: npz member ", m.name, " has no data");
+    arrays.emplace_back(m.name, m.data ? uint8_array(m.shape, *m.data) : uint16_array(m.shape, *m.data_u16));
   }
   return sw::npz_bytes(arrays);
 }

@@ -7,11 +7,13 @@
 
 namespace sw::synth {
 
-/// One uint8 array member of an .npz archive (stored as "<name>.npy", npy format v1.0, descr '|u1', C order).
+/// One array member of an .npz archive (stored as "<name>.npy", npy format v1.0, C order): uint8 ('|u1') from
+/// `data`, or little-endian uint16 ('<u2') from `data_u16` when `data` is null.
 struct NpyMember {
   std::string name;
   std::vector<int64_t> shape;
   const std::vector<uint8_t>* data = nullptr;
+  const std::vector<uint16_t>* data_u16 = nullptr;
 };
 
 /// The bytes of a .npy v1.0 file of a uint8 C-order array (header padded to a multiple of 64 bytes, as numpy does);

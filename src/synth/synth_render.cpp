@@ -245,6 +245,7 @@ CameraImage render_camera(const SceneIndex& index, const World& world, const Cam
   size_t npix = size_t(cam.width) * cam.height;
   img.rgb.assign(npix * 3, 0);
   img.dist.assign(npix, std::numeric_limits<float>::infinity());
+  img.depth_dm.assign(npix, 0);
   img.cls.assign(npix, uint8_t(occ::kFree));
   img.object.assign(npix, -1);
   const Mat3 R = ego2world.R * cam.sensor2ego.R;
@@ -264,6 +265,9 @@ CameraImage render_camera(const SceneIndex& index, const World& world, const Cam
         int cls = prim ? prim->cls : world.roads.ground_class(p.x, p.y, world.seed);
         col = shade_surface(world, cls, prim, p, h.normal, h.t);
         img.dist[pix] = float(h.t);
+        // camera z of the hit: the ray's length over |dc| (dc has unit z)
+        const double z_dm = 10.0 * h.t / dc.norm();
+        img.depth_dm[pix] = uint16_t(std::lround(std::min(z_dm, 65535.0)));
         img.cls[pix] = uint8_t(cls);
         img.object[pix] = prim ? prim->object : -1;
       }

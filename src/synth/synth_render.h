@@ -56,11 +56,13 @@ class SceneIndex {
 };
 
 /// Everything rendered for one camera: 8-bit RGB (row-major, 3 bytes a pixel), the ray distance of the first hit
-/// (metres; +inf for sky) and the class of the first hit (17 = sky).
+/// (metres; +inf for sky), its camera-frame depth z in decimetres (rounded, at most 65535; 0 for sky) and the class
+/// of the first hit (17 = sky).
 struct CameraImage {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;
   std::vector<float> dist;
+  std::vector<uint16_t> depth_dm;
   std::vector<uint8_t> cls;
   std::vector<int32_t> object;  ///< annotated object index, or -1
 };

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -49,14 +50,14 @@ std::vector<SegImage> split_images(const NuScenesTables& t, const std::string& s
   return out;
 }
 
-// Per-level 1x1 classifiers of C2..C5, upsampled to the C2 grid and summed.
+// Per-level 1x1 classifiers of C2..C5 into `outputs` logits, upsampled to the C2 grid and summed.
 struct SegHeadImpl : torch::nn::Module {
-  explicit SegHeadImpl(const std::vector<int64_t>& channels) {
+  SegHeadImpl(const std::vector<int64_t>& channels, int64_t outputs) {
     for (size_t i = 0; i < channels.size(); ++i)
       heads.push_back(register_module("level" + std::to_string(i),
-                                      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels[i], kSegClasses, 1))));
+                                      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels[i], outputs, 1))));
   }
-  /// levels (N, c_i, h_i, w_i) -> logits (N, 18, h_0, w_0)
+  /// levels (N, c_i, h_i, w_i) -> logits (N, outputs, h_0, w_0)
   torch::Tensor forward(const std::vector<torch::Tensor>& levels) {
     const auto size = std::vector<int64_t>{levels[0].size(2), levels[0].size(3)};
     torch::Tensor sum = heads[0]->forward(levels[0]);
@@ -73,11 +74,12 @@ TORCH_MODULE(SegHead);
 struct Batch {
   torch::Tensor images;  // (B, 3, H, W) float
   torch::Tensor labels;  // (B, gh, gw) long, 255 = ignore
+  torch::Tensor depth;   // (B, gh, gw) float metres, 0 = none (sky, outside the source); with_depth only
 };
 
 // Loads `idx` with a training draw (train) or the test transform.
 Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& idx, const Config& cfg, int gh, int gw,
-                 bool train, bool photometric, uint64_t seed) {
+                 bool train, bool photometric, bool with_depth, uint64_t seed) {
   const int in_h = int(cfg.data.input_size[0]), in_w = int(cfg.data.input_size[1]);
   const int src_h = int(cfg.data.source_size[0]), src_w = int(cfg.data.source_size[1]);
   const auto& a = cfg.data.augment;
@@ -85,6 +87,7 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
   const int64_t B = int64_t(idx.size());
   b.images = torch::empty({B, 3, in_h, in_w}, torch::kFloat);
   b.labels = torch::empty({B, gh, gw}, torch::kLong);
+  if (with_depth) b.depth = torch::empty({B, gh, gw}, torch::kFloat);
   const size_t plane = size_t(in_h) * size_t(in_w);
   for (int64_t i = 0; i < B; ++i) {
     const SegImage& im = imgs[idx[size_t(i)]];
@@ -102,8 +105,27 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
     const auto grid = augmented_label_grid(map, aug, gh, gw);
     int64_t* l = b.labels.data_ptr<int64_t>() + size_t(i) * grid.size();
     for (size_t k = 0; k < grid.size(); ++k) l[k] = grid[k];
+    if (with_depth) {
+      SW_CHECK_DATA(!map.depth_dm.empty(), "semantic map '", im.labels,
+                    "' has no 'depth' member, which --depth-weight needs (worlds written by sparseworld synth before "
+                    "the depth maps: generate the world again)");
+      const auto dgrid = augmented_depth_grid(map, aug, gh, gw);
+      float* d = b.depth.data_ptr<float>() + size_t(i) * dgrid.size();
+      for (size_t k = 0; k < dgrid.size(); ++k) d[k] = 0.1f * float(dgrid[k]);
+    }
   }
   return b;
+}
+
+// Depth-bin targets of metres (0 = none -> kIgnore), as long.
+torch::Tensor depth_targets(const torch::Tensor& depth_m) {
+  auto z = depth_m.contiguous();
+  auto out = torch::full(z.sizes(), int64_t(kIgnore), torch::kLong);
+  const float* src = z.data_ptr<float>();
+  int64_t* dst = out.data_ptr<int64_t>();
+  for (int64_t i = 0; i < z.numel(); ++i)
+    if (src[i] > 0) dst[i] = depth_bin(src[i]);
+  return out;
 }
 
 double lr_at(const BackbonePretrainOptions& o, int64_t step) {
@@ -113,6 +135,17 @@ double lr_at(const BackbonePretrainOptions& o, int64_t step) {
 }
 
 }  // namespace
+
+int depth_bin(double z) {
+  const double k =
+      kPretrainDepthBins * std::log(z / kPretrainDepthMin) / std::log(kPretrainDepthMax / kPretrainDepthMin);
+  return std::clamp(int(std::floor(k)), 0, kPretrainDepthBins - 1);
+}
+
+double depth_bin_centre(int bin) {
+  const double step = std::log(kPretrainDepthMax / kPretrainDepthMin) / kPretrainDepthBins;
+  return kPretrainDepthMin * std::exp((bin + 0.5) * step);
+}
 
 std::string semantic_map_path(const std::string& dataroot, const std::string& image_filename) {
   return (fs::path(dataroot) / synth::semantic_map_filename(image_filename)).string();
@@ -131,11 +164,25 @@ SemanticMap read_semantic_map(const std::string& path) {
   m.labels = a.data;
   for (uint8_t v : m.labels)
     SW_CHECK_DATA(v < kSegClasses, "semantic map '", path, "': label ", int(v), " is not a class 0..17");
+  const std::vector<std::string> members = list_zip_members(path);
+  if (std::find(members.begin(), members.end(), "depth.npy") != members.end()) {
+    const NpyArray d = read_npy_member(path, "depth");
+    SW_CHECK_DATA(d.descr == "<u2" && d.shape == a.shape && !d.fortran_order, "semantic map '", path,
+                  "' member 'depth': expected a C-order uint16 array of the semantics' shape ", a.shape_str(),
+                  ", got dtype ", d.descr, " shape ", d.shape_str(), d.fortran_order ? " (Fortran order)" : "");
+    m.depth_dm.resize(size_t(d.numel()));
+    for (size_t i = 0; i < m.depth_dm.size(); ++i)
+      m.depth_dm[i] = uint16_t(d.data[2 * i] | (uint16_t(d.data[2 * i + 1]) << 8));
+  }
   return m;
 }
 
-std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w) {
-  std::vector<uint8_t> out(size_t(grid_h) * size_t(grid_w), kIgnore);
+namespace {
+
+/// For each cell of the grid: the row-major index of the map pixel under its centre, or -1 outside the resized
+/// source (augmented_label_grid's mapping).
+std::vector<int64_t> augmented_source_pixels(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w) {
+  std::vector<int64_t> out(size_t(grid_h) * size_t(grid_w), -1);
   const double sx = double(map.width) / aug.resize_w, sy = double(map.height) / aug.resize_h;
   for (int i = 0; i < grid_h; ++i) {
     const double v = (i + 0.5) * aug.out_h / grid_h + aug.crop_y;  // row in the resized image
@@ -147,9 +194,28 @@ std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug
       u += aug.crop_x;
       if (u < 0 || u >= aug.resize_w) continue;
       const int x = std::min(map.width - 1, int(u * sx));
-      out[size_t(i) * grid_w + j] = map.labels[size_t(y) * map.width + x];
+      out[size_t(i) * grid_w + j] = int64_t(y) * map.width + x;
     }
   }
+  return out;
+}
+
+}  // namespace
+
+std::vector<uint8_t> augmented_label_grid(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w) {
+  const std::vector<int64_t> src = augmented_source_pixels(map, aug, grid_h, grid_w);
+  std::vector<uint8_t> out(src.size(), kIgnore);
+  for (size_t k = 0; k < src.size(); ++k)
+    if (src[k] >= 0) out[k] = map.labels[size_t(src[k])];
+  return out;
+}
+
+std::vector<uint16_t> augmented_depth_grid(const SemanticMap& map, const ImageAug& aug, int grid_h, int grid_w) {
+  SW_CHECK(map.depth_dm.size() == map.labels.size(), "augmented_depth_grid: the semantic map has no depth");
+  const std::vector<int64_t> src = augmented_source_pixels(map, aug, grid_h, grid_w);
+  std::vector<uint16_t> out(src.size(), 0);
+  for (size_t k = 0; k < src.size(); ++k)
+    if (src[k] >= 0) out[k] = map.depth_dm[size_t(src[k])];
   return out;
 }
 
@@ -161,28 +227,56 @@ std::string BackbonePretrainReport::json() const {
   w.key("val_majority_share").number(val_majority_share, 6).key("val_miou").number(val_miou, 6);
   w.key("val_class_iou").begin_array();
   for (const double iou : val_class_iou) w.number(iou, 6);
-  return w.end_array().end_object().str();
+  w.end_array();
+  if (!std::isnan(last_depth_loss)) {
+    w.key("first_depth_loss").number(first_depth_loss, 6).key("last_depth_loss").number(last_depth_loss, 6);
+    w.key("val_depth_bin_accuracy").number(val_depth_bin_accuracy, 6);
+    w.key("val_depth_abs_rel").number(val_depth_abs_rel, 6);
+  }
+  return w.end_object().str();
 }
 
 namespace {
 
 /// The held-out images with the test transform and BatchNorm's running statistics: pixel accuracy, the majority
 /// share and the IoU per class present (sky included) into `rep`.
-void score_held_out(ResNet& net, SegHead& head, const std::vector<SegImage>& val_imgs, const Config& cfg,
-                    const BackbonePretrainOptions& opt, int gh, int gw, const torch::Device& dev,
+void score_held_out(ResNet& net, SegHead& head, SegHead* depth_head, const std::vector<SegImage>& val_imgs,
+                    const Config& cfg, const BackbonePretrainOptions& opt, int gh, int gw, const torch::Device& dev,
                     BackbonePretrainReport& rep) {
   torch::NoGradGuard ng;
   net->eval();
   head->eval();
+  if (depth_head) (*depth_head)->eval();
   const size_t n = std::min(val_imgs.size(), size_t(opt.eval_images));
   OccConfusion conf(kSegClasses);  // hist[label, prediction]; sky (17) takes the place of free
+  double depth_cells = 0, depth_right = 0, abs_rel = 0;
   for (size_t first = 0; first < n; first += size_t(opt.batch)) {
     std::vector<size_t> idx;
     for (size_t k = first; k < std::min(n, first + size_t(opt.batch)); ++k)
       idx.push_back(k * val_imgs.size() / n);  // spread over the held-out scenes
-    Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, 0);
-    const torch::Tensor pred = head->forward(net->forward(b.images.to(dev))).argmax(1).cpu();
+    Batch b = load_batch(val_imgs, idx, cfg, gh, gw, false, false, depth_head != nullptr, 0);
+    const std::vector<torch::Tensor> levels = net->forward(b.images.to(dev));
+    const torch::Tensor pred = head->forward(levels).argmax(1).cpu();
     conf.add(b.labels.clamp_max(kSegClasses - 1), pred, b.labels.ne(kIgnore), "pretrain-backbone held-out batch");
+    if (depth_head) {
+      const torch::Tensor bins = (*depth_head)->forward(levels).argmax(1).cpu().contiguous();
+      const torch::Tensor target = depth_targets(b.depth);
+      const int64_t* pb = bins.data_ptr<int64_t>();
+      const int64_t* tb = target.data_ptr<int64_t>();
+      const float* z = b.depth.data_ptr<float>();
+      for (int64_t i = 0; i < target.numel(); ++i) {
+        if (tb[i] == kIgnore) continue;
+        depth_cells += 1;
+        depth_right += pb[i] == tb[i];
+        abs_rel += std::abs(depth_bin_centre(int(pb[i])) - z[i]) / z[i];
+      }
+    }
+  }
+  if (depth_head) {
+    rep.val_depth_bin_accuracy = depth_right / std::max(1.0, depth_cells);
+    rep.val_depth_abs_rel = abs_rel / std::max(1.0, depth_cells);
+    spdlog::info("pretrain-backbone: held-out depth: {:.3f} of the cells in the right bin, mean abs. rel. error {:.3f}",
+                 rep.val_depth_bin_accuracy, rep.val_depth_abs_rel);
   }
   // IoU over the classes present in the labels (a class only predicted is not scored), sky included
   rep.val_class_iou = conf.per_class_iou();
@@ -209,6 +303,28 @@ void score_held_out(ResNet& net, SegHead& head, const std::vector<SegImage>& val
                n, rep.val_pixel_accuracy, rep.val_majority_share, rep.val_miou, present);
 }
 
+/// The depth head's cross-entropy on the cells that see a surface (a batch of nothing but sky gives 0, not the
+/// NaN of a mean over nothing).
+torch::Tensor depth_loss_of(SegHead& depth_head, const std::vector<torch::Tensor>& levels,
+                            const torch::Tensor& depth_m) {
+  const torch::Tensor t = depth_targets(depth_m).to(levels[0].device());
+  if (!t.ne(kIgnore).any().item<bool>()) return torch::zeros({}, levels[0].options());
+  return torch::nn::functional::cross_entropy(depth_head->forward(levels), t,
+                                              torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
+}
+
+/// The sparseworld checkpoint of the backbone (model/img_backbone.*, the report, the config), written atomically.
+void write_backbone_checkpoint(ResNet& net, const BackbonePretrainReport& rep, const Config& cfg,
+                               const std::string& out) {
+  net->to(torch::kCPU);
+  CheckpointWriter w;
+  w.put_module("model/img_backbone.", *net);
+  w.put("meta/kind", std::string("backbone_pretrain"));
+  w.put("meta/pretrain_report", rep.json());
+  w.put("meta/config_yaml", to_yaml(cfg));
+  w.commit(out);
+}
+
 }  // namespace
 
 BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretrainOptions& opt) {
@@ -228,11 +344,22 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
 
   torch::manual_seed(uint64_t(cfg.seed));
   ResNet net(ResNetOptions().depth(cfg.model.backbone.depth).frozen_stages(-1).norm_eval(false).with_cp(false));
-  SegHead head(net->out_channels());
+  SW_CHECK(opt.depth_weight >= 0 && std::isfinite(opt.depth_weight),
+           "pretrain-backbone: --depth-weight must be >= 0, got ", opt.depth_weight);
+  const bool with_depth = opt.depth_weight > 0;
+  if (with_depth)
+    SW_CHECK_DATA(!read_semantic_map(train_imgs.front().labels).depth_dm.empty(), "pretrain-backbone: semantic map '",
+                  train_imgs.front().labels, "' has no 'depth' member, which --depth-weight needs (worlds written by "
+                  "sparseworld synth before the depth maps: generate the world again)");
+  SegHead head(net->out_channels(), kSegClasses);
+  SegHead depth_head(net->out_channels(), kPretrainDepthBins);
   net->to(dev);
   head->to(dev);
+  depth_head->to(dev);
   std::vector<torch::Tensor> params = net->parameters();
   for (auto& p : head->parameters()) params.push_back(p);
+  if (with_depth)
+    for (auto& p : depth_head->parameters()) params.push_back(p);
   MultiTensorAdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay),
                          cfg.train.optimizer_impl);
 
@@ -244,12 +371,14 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     std::vector<size_t> idx(size_t(opt.batch));
     for (auto& i : idx) i = uni(pick);
     return std::async(std::launch::async, load_batch, std::cref(train_imgs), idx, std::cref(cfg), gh, gw, true,
-                      opt.photometric, uint64_t(cfg.seed) * 7919ULL + uint64_t(step));
+                      opt.photometric, with_depth, uint64_t(cfg.seed) * 7919ULL + uint64_t(step));
   };
   spdlog::info("pretrain-backbone: ResNet-{} on {} training images ({} held out), {} steps x {} images at {}x{}, "
-               "labels on a {}x{} grid, photometric jitter {}, device {}",
+               "labels on a {}x{} grid, photometric jitter {}, depth head {}, device {}",
                cfg.model.backbone.depth, train_imgs.size(), val_imgs.size(), opt.steps, opt.batch, in_w, in_h, gw, gh,
-               opt.photometric ? "on" : "off", dev.str());
+               opt.photometric ? "on" : "off",
+               with_depth ? fmt::format("at weight {} ({} bins)", opt.depth_weight, kPretrainDepthBins) : "off",
+               dev.str());
 
   BackbonePretrainReport rep;
   rep.train_images = int64_t(train_imgs.size());
@@ -257,8 +386,9 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   const auto t0 = std::chrono::steady_clock::now();
   net->train();
   head->train();
+  depth_head->train();
   auto next = draw(0);
-  double window_loss = 0, window_correct = 0, window_pixels = 0;
+  double window_loss = 0, window_depth_loss = 0, window_correct = 0, window_pixels = 0;
   int64_t window_steps = 0;
   for (int64_t step = 0; step < opt.steps; ++step) {
     Batch b = next.get();
@@ -266,13 +396,16 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     const double lr = lr_at(opt, step);
     for (auto& g : optim.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
     const torch::Tensor x = b.images.to(dev), y = b.labels.to(dev);
-    const torch::Tensor logits = head->forward(net->forward(x));
+    const std::vector<torch::Tensor> levels = net->forward(x);
+    const torch::Tensor logits = head->forward(levels);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(
         logits, y, torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
+    const torch::Tensor depth_loss = with_depth ? depth_loss_of(depth_head, levels, b.depth) : torch::Tensor();
     optim.zero_grads();
-    loss.backward();
+    (with_depth ? loss + opt.depth_weight * depth_loss : loss).backward();
     optim.step();
     const double l = loss.item<double>();
+    if (with_depth) window_depth_loss += depth_loss.item<double>();
     SW_CHECK(std::isfinite(l), "pretrain-backbone: non-finite loss at step ", step, " (lower --lr)");
     {
       torch::NoGradGuard ng;
@@ -286,26 +419,26 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
       const double mean = window_loss / double(window_steps);
       if (rep.first_loss == 0) rep.first_loss = mean;
       rep.last_loss = mean;
+      if (with_depth) {
+        rep.last_depth_loss = window_depth_loss / double(window_steps);
+        if (std::isnan(rep.first_depth_loss)) rep.first_depth_loss = rep.last_depth_loss;
+      }
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      spdlog::info("pretrain-backbone: step {}/{} loss {:.4f} pixel accuracy {:.3f} lr {:.2e} ({:.1f} images/s)",
-                   step + 1, opt.steps, mean, window_correct / std::max(1.0, window_pixels), lr,
-                   double((step + 1) * opt.batch) / s);
-      window_loss = window_correct = window_pixels = 0;
+      spdlog::info("pretrain-backbone: step {}/{} loss {:.4f}{} pixel accuracy {:.3f} lr {:.2e} ({:.1f} images/s)",
+                   step + 1, opt.steps, mean,
+                   with_depth ? fmt::format(" depth loss {:.4f}", rep.last_depth_loss) : std::string(),
+                   window_correct / std::max(1.0, window_pixels), lr, double((step + 1) * opt.batch) / s);
+      window_loss = window_depth_loss = window_correct = window_pixels = 0;
       window_steps = 0;
     }
   }
   rep.steps = opt.steps;
 
-  if (!val_imgs.empty()) score_held_out(net, head, val_imgs, cfg, opt, gh, gw, dev, rep);
+  if (!val_imgs.empty())
+    score_held_out(net, head, with_depth ? &depth_head : nullptr, val_imgs, cfg, opt, gh, gw, dev, rep);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  net->to(torch::kCPU);
-  CheckpointWriter w;
-  w.put_module("model/img_backbone.", *net);
-  w.put("meta/kind", std::string("backbone_pretrain"));
-  w.put("meta/pretrain_report", rep.json());
-  w.put("meta/config_yaml", to_yaml(cfg));
-  w.commit(opt.out);
+  write_backbone_checkpoint(net, rep, cfg, opt.out);
   spdlog::info("pretrain-backbone: wrote {} ({:.0f} s); train with --set model.backbone.pretrained={}", opt.out,
                rep.seconds, opt.out);
   return rep;

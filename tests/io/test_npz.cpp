@@ -86,6 +86,30 @@ TEST(Npz, RoundTripStoredAndDeflate) {
   }
 }
 
+TEST(Npz, Uint16MembersAreLittleEndianAndNumpyReadsThem) {
+  TempDir d;
+  const std::vector<uint16_t> v = {0, 1, 300, 65535, 4660, 7};
+  const NpyArray a = uint16_array({2, 3}, v);
+  EXPECT_EQ(a.descr, "<u2");
+  EXPECT_EQ(a.item_size, 2u);
+  ASSERT_EQ(a.data.size(), 12u);
+  EXPECT_EQ(a.data[4], 0x2c);  // 300 = 0x012c
+  EXPECT_EQ(a.data[5], 0x01);
+  EXPECT_THROW(uint16_array({4}, v), Error);
+  const std::string p = d / "u16.npz";
+  write_npz(p, {{"depth", a}});
+  const NpyArray back = read_npy_member(p, "depth");
+  EXPECT_EQ(back.descr, "<u2");
+  EXPECT_EQ(back.shape, (std::vector<int64_t>{2, 3}));
+  EXPECT_EQ(back.data, a.data);
+  std::string py = SW_PYTHON;
+  if (!py.empty() && sw::test::run(py + " -c 'import numpy'").code == 0) {
+    auto r = sw::test::run(py + " -c \"import numpy as np; a=np.load('" + p +
+                           "')['depth']; print(a.dtype, a.tolist())\"");
+    EXPECT_EQ(r.output, "uint16 [[0, 1, 300], [65535, 4660, 7]]\n");
+  }
+}
+
 TEST(Npz, NpyHeaderVersionsAndBadHeaders) {
   NpyArray a;
   a.descr = "<f4";

@@ -1,7 +1,9 @@
-// `sparseworld pretrain-backbone`: the synthetic world's per-pixel semantic maps, the label grid of an augmented
-// image (hand-computed), and a short training run whose weights model.backbone.pretrained loads.
+// `sparseworld pretrain-backbone`: the synthetic world's per-pixel semantic and depth maps, the label grid of an
+// augmented image (hand-computed), the depth bins, and short training runs whose weights model.backbone.pretrained
+// loads.
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "config/config.h"
@@ -71,6 +73,96 @@ TEST(BackbonePretrain, LabelGridMapsCellCentresBackThroughResizeCropAndFlip) {
       EXPECT_EQ(g[size_t(y * 8 + x)], (y < 4 && x < 6) ? 3 * y + x : 255) << y << "," << x;
 }
 
+TEST(BackbonePretrain, DepthGridUsesTheLabelGridsPixels) {
+  SemanticMap m = grid_map();
+  for (uint8_t l : m.labels) m.depth_dm.push_back(uint16_t(100 + l));
+  for (const ImageAug& a :
+       {draw(4, 6, 12, 8, 2, 4, false), draw(4, 6, 12, 8, 2, 4, true), draw(4, 6, 12, 8, 4, -2, false)}) {
+    const auto labels = augmented_label_grid(m, a, 2, 3);
+    const auto depth = augmented_depth_grid(m, a, 2, 3);
+    ASSERT_EQ(depth.size(), labels.size());
+    for (size_t k = 0; k < labels.size(); ++k) EXPECT_EQ(depth[k], labels[k] == 255 ? 0 : 100 + labels[k]) << k;
+  }
+  m.depth_dm.clear();
+  EXPECT_THROW(augmented_depth_grid(m, draw(4, 6, 12, 8, 2, 4, false), 2, 3), Error);
+}
+
+TEST(BackbonePretrain, DepthBinsAreLogSpacedFromOneToEightyMetres) {
+  // bin k covers [80^(k/48), 80^((k+1)/48)) m: 9 m -> 48 ln 9 / ln 80 = 24.07 -> 24; 1.5 m -> 4.44 -> 4
+  EXPECT_EQ(depth_bin(9.0), 24);
+  EXPECT_EQ(depth_bin(1.5), 4);
+  EXPECT_EQ(depth_bin(1.0), 0);
+  EXPECT_EQ(depth_bin(0.3), 0);    // nearer than the range: the first bin
+  EXPECT_EQ(depth_bin(79.9), 47);
+  EXPECT_EQ(depth_bin(500.0), 47);  // beyond: the last
+  for (int k = 0; k < kPretrainDepthBins; ++k) {
+    EXPECT_EQ(depth_bin(depth_bin_centre(k)), k);
+    EXPECT_NEAR(depth_bin_centre(k), std::pow(80.0, (k + 0.5) / 48.0), 1e-9);
+  }
+}
+
+TEST(BackbonePretrain, SynthDepthMapsPutEachPixelOnASurfaceOfItsClass) {
+  // pixel (u, v) at depth z -> camera point z K^-1 (u + 0.5, v + 0.5, 1) -> ego of the sample: the GT voxel there
+  // (or one of its 26 neighbours: a surface point lies on a voxel's boundary as often as not) has the pixel's class;
+  // the same pixels at 1.3 z mostly do not
+  const std::string& root = test::small_synth_dataset();
+  const Config cfg = pretrain_config(root);
+  const auto tables = load_tables(cfg.data);
+  const int32_t sample = tables->scenes[0].samples[3];
+  const NuSampleData& lidar = tables->key_frame(sample, "LIDAR_TOP");
+  const Occ3DLabels gt = read_occ3d_labels(
+      occ_path(root + "/gts", tables->scenes[0].name, tables->samples[size_t(sample)].token), false);
+  const Eigen::Matrix4d global2ego = tables->pose_of(lidar).ego2global.matrix().inverse();
+  auto class_near = [&](const Eigen::Vector4d& ego, int cls) {
+    const int i = int(std::floor((ego.x() + 40) / 0.4)), j = int(std::floor((ego.y() + 40) / 0.4)),
+              k = int(std::floor((ego.z() + 1) / 0.4));
+    for (int di = -1; di <= 1; ++di)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int dk = -1; dk <= 1; ++dk) {
+          const int a = i + di, b = j + dj, c = k + dk;
+          if (a < 0 || b < 0 || c < 0 || a >= 200 || b >= 200 || c >= 16) continue;
+          if (gt.semantics[(size_t(a) * 200 + b) * 16 + c] == cls) return true;
+        }
+    return false;
+  };
+  int tested = 0, sky = 0, sky_zero = 0, matched = 0, matched_far = 0;
+  for (const char* ch : {"CAM_FRONT", "CAM_BACK_LEFT"}) {
+    const NuSampleData& sd = tables->key_frame(sample, ch);
+    const SemanticMap map = read_semantic_map(semantic_map_path(root, sd.filename));
+    ASSERT_EQ(map.depth_dm.size(), map.labels.size());
+    const NuCalibratedSensor& cs = tables->calib_of(sd);
+    const Eigen::Matrix4d cam2ego_sample =
+        global2ego * tables->pose_of(sd).ego2global.matrix() * cs.sensor2ego.matrix();
+    const Eigen::Matrix3d Kinv = cs.intrinsic.inverse();
+    for (int y = 0; y < map.height; y += 2)
+      for (int x = 0; x < map.width; x += 2) {
+        const size_t px = size_t(y) * map.width + x;
+        const int cls = map.labels[px];
+        if (cls == 17) {
+          ++sky;
+          sky_zero += map.depth_dm[px] == 0;
+          continue;
+        }
+        const double z = 0.1 * map.depth_dm[px];
+        const Eigen::Vector3d ray = Kinv * Eigen::Vector3d(x + 0.5, y + 0.5, 1.0);
+        auto ego_at = [&](double depth) {
+          const Eigen::Vector3d c = depth * ray;
+          return Eigen::Vector4d(cam2ego_sample * Eigen::Vector4d(c.x(), c.y(), c.z(), 1.0));
+        };
+        const Eigen::Vector4d p = ego_at(z);
+        if (std::abs(p.x()) > 39 || std::abs(p.y()) > 39 || p.z() < -0.6 || p.z() > 5.0) continue;  // inside the grid
+        ++tested;
+        matched += class_near(p, cls);
+        matched_far += class_near(ego_at(1.3 * z), cls);
+      }
+  }
+  ASSERT_GT(tested, 1000);
+  EXPECT_GT(sky, 100);
+  EXPECT_EQ(sky_zero, sky);  // sky has no depth
+  EXPECT_GT(double(matched) / tested, 0.9) << matched << " / " << tested;
+  EXPECT_LT(double(matched_far) / tested, double(matched) / tested - 0.25) << matched_far << " / " << tested;
+}
+
 TEST(BackbonePretrain, SynthSemanticMapsAreTheClassesOfTheImagePixels) {
   const std::string& root = test::small_synth_dataset();
   const Config cfg = pretrain_config(root);
@@ -118,6 +210,25 @@ TEST(BackbonePretrain, ABadSemanticMapIsAnErrorNamingTheFile) {
   write_file_bytes((d / "other.npz"), synth::npz_bytes({{"classes", {2, 2}, &bad_label}}));
   EXPECT_NE(test::error_of<DataError>([&] { read_semantic_map((d / "other.npz")); }).find("semantics"),
             std::string::npos);
+  // a depth member of another shape or dtype
+  const std::vector<uint8_t> labels = {0, 1, 2, 3};
+  const std::vector<uint16_t> depth3 = {1, 2, 3};
+  write_file_bytes((d / "dshape.npz"),
+                   synth::npz_bytes({{"semantics", {2, 2}, &labels}, {"depth", {3}, nullptr, &depth3}}));
+  const std::string ed = test::error_of<DataError>([&] { read_semantic_map((d / "dshape.npz")); });
+  EXPECT_NE(ed.find("dshape.npz"), std::string::npos) << ed;
+  EXPECT_NE(ed.find("'depth'"), std::string::npos) << ed;
+  EXPECT_NE(ed.find("(3,)"), std::string::npos) << ed;
+  write_file_bytes((d / "dtype.npz"), synth::npz_bytes({{"semantics", {2, 2}, &labels}, {"depth", {2, 2}, &labels}}));
+  const std::string et = test::error_of<DataError>([&] { read_semantic_map((d / "dtype.npz")); });
+  EXPECT_NE(et.find("|u1"), std::string::npos) << et;
+  // a good one reads back little-endian
+  const std::vector<uint16_t> depth = {0, 1, 300, 65535};
+  write_file_bytes((d / "good.npz"),
+                   synth::npz_bytes({{"semantics", {2, 2}, &labels}, {"depth", {2, 2}, nullptr, &depth}}));
+  EXPECT_EQ(read_semantic_map((d / "good.npz")).depth_dm, depth);
+  write_file_bytes((d / "nodepth.npz"), synth::npz_bytes({{"semantics", {2, 2}, &labels}}));
+  EXPECT_TRUE(read_semantic_map((d / "nodepth.npz")).depth_dm.empty());
 }
 
 TEST(BackbonePretrain, LearnsThePixelClassesAndWritesWeightsThatTrainingLoads) {
@@ -151,6 +262,34 @@ TEST(BackbonePretrain, LearnsThePixelClassesAndWritesWeightsThatTrainingLoads) {
   const torch::Tensor after = fresh->named_parameters()["layer1.0.conv1.weight"];
   EXPECT_TRUE(torch::equal(after, ck.tensor("model/img_backbone.layer1.0.conv1.weight")));
   EXPECT_FALSE(torch::equal(after, before));
+}
+
+TEST(BackbonePretrain, LearnsDepthWithTheDepthHead) {
+  const std::string& root = test::small_synth_dataset();
+  test::TempDir d;
+  Config cfg = pretrain_config(root);
+  BackbonePretrainOptions o;
+  o.out = (d / "backbone.pt");
+  o.steps = 40;
+  o.batch = 6;
+  o.log_every = 10;
+  o.eval_images = 24;
+  o.depth_weight = 1.0;
+  const BackbonePretrainReport r = pretrain_backbone(cfg, o);
+  EXPECT_LT(r.last_depth_loss, 0.75 * r.first_depth_loss) << r.json();
+  EXPECT_LT(r.first_depth_loss, std::log(double(kPretrainDepthBins)) + 1.0) << r.json();
+  // held-out, after 40 steps: five times a guess among 48 bins (the demo's 400 steps reach 0.55 and a mean
+  // relative error of 0.18, docs/training.md; here the error is still that of a constant, about 1)
+  EXPECT_GT(r.val_depth_bin_accuracy, 0.1) << r.json();
+  EXPECT_TRUE(std::isfinite(r.val_depth_abs_rel)) << r.json();
+  EXPECT_NE(r.json().find("\"val_depth_abs_rel\""), std::string::npos);
+  // without the head the report has no depth figures
+  o.depth_weight = 0;
+  o.steps = 1;
+  o.eval_images = 0;
+  const BackbonePretrainReport plain = pretrain_backbone(cfg, o);
+  EXPECT_TRUE(std::isnan(plain.last_depth_loss));
+  EXPECT_EQ(plain.json().find("depth"), std::string::npos) << plain.json();
 }
 
 TEST(BackbonePretrain, JittersByDefaultWhateverTheConfigSaysAndNotWithNoPhotometric) {
