@@ -352,14 +352,17 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
                   train_imgs.front().labels, "' has no 'depth' member, which --depth-weight needs (worlds written by "
                   "sparseworld synth before the depth maps: generate the world again)");
   SegHead head(net->out_channels(), kSegClasses);
-  SegHead depth_head(net->out_channels(), kPretrainDepthBins);
+  // made only when used: without it the random draws, and so the weights, are those of a segmentation-only run
+  SegHead depth_head{nullptr};
+  if (with_depth) depth_head = SegHead(net->out_channels(), kPretrainDepthBins);
   net->to(dev);
   head->to(dev);
-  depth_head->to(dev);
   std::vector<torch::Tensor> params = net->parameters();
   for (auto& p : head->parameters()) params.push_back(p);
-  if (with_depth)
+  if (with_depth) {
+    depth_head->to(dev);
     for (auto& p : depth_head->parameters()) params.push_back(p);
+  }
   MultiTensorAdamW optim(params, torch::optim::AdamWOptions(opt.lr).weight_decay(cfg.train.weight_decay),
                          cfg.train.optimizer_impl);
 
@@ -386,7 +389,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   const auto t0 = std::chrono::steady_clock::now();
   net->train();
   head->train();
-  depth_head->train();
+  if (with_depth) depth_head->train();
   auto next = draw(0);
   double window_loss = 0, window_depth_loss = 0, window_correct = 0, window_pixels = 0;
   int64_t window_steps = 0;
