@@ -315,6 +315,41 @@ TEST(BackbonePretrain, JittersByDefaultWhateverTheConfigSaysAndNotWithNoPhotomet
   EXPECT_EQ(first_loss(false, true), plain);
 }
 
+TEST(BackbonePretrain, DepthWeightOnMapsWithoutDepthIsAnErrorNamingTheMap) {
+  test::TempDir d;
+  synth::SynthOptions s;
+  s.out = (d / "world");
+  s.scenes = 1;
+  s.samples_per_scene = 2;
+  s.width = 96;
+  s.height = 54;
+  s.threads = 2;
+  synth::generate(s);
+  Config cfg = pretrain_config(s.out);
+  cfg.data.train_split = "all";
+  // every map rewritten as a world of before the depth maps: the class member only
+  int rewritten = 0;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(s.out) / "semantic")) {
+    if (e.path().extension() != ".npz") continue;
+    const SemanticMap m = read_semantic_map(e.path().string());
+    write_file_bytes(e.path().string(), synth::npz_bytes({{"semantics", {m.height, m.width}, &m.labels}}));
+    ++rewritten;
+  }
+  ASSERT_EQ(rewritten, 2 * 6);
+  BackbonePretrainOptions o;
+  o.out = (d / "b.pt");
+  o.steps = 1;
+  o.batch = 2;
+  o.eval_images = 0;
+  o.depth_weight = 1.0;
+  const std::string e = test::error_of<DataError>([&] { pretrain_backbone(cfg, o); });
+  EXPECT_NE(e.find("semantic/samples/CAM_"), std::string::npos) << e;
+  EXPECT_NE(e.find("no 'depth' member"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(o.out));
+  o.depth_weight = 0;  // without the depth head the same maps train
+  EXPECT_EQ(pretrain_backbone(cfg, o).steps, 1);
+}
+
 TEST(BackbonePretrain, ADatasetWithoutSemanticMapsIsAnErrorThatSaysWhatToDo) {
   test::TempDir d;
   synth::SynthOptions s;
