@@ -54,6 +54,34 @@ ImageAug draw(int out_h, int out_w, int resize_w, int resize_h, int crop_x, int 
   return a;
 }
 
+/// A 40-step run on the small synthetic dataset, 24 held-out images scored at the end.
+BackbonePretrainOptions short_run(const std::string& out, double depth_weight) {
+  BackbonePretrainOptions o;
+  o.out = out;
+  o.steps = 40;
+  o.batch = 6;
+  o.log_every = 10;
+  o.eval_images = 24;
+  o.depth_weight = depth_weight;
+  return o;
+}
+
+/// A one-scene world of two 96 x 54 key frames in `out`, every scene in the training split.
+Config two_frame_world(const std::string& out, bool semantic_maps) {
+  synth::SynthOptions s;
+  s.out = out;
+  s.scenes = 1;
+  s.samples_per_scene = 2;
+  s.width = 96;
+  s.height = 54;
+  s.threads = 2;
+  s.semantic_maps = semantic_maps;
+  synth::generate(s);
+  Config cfg = pretrain_config(out);
+  cfg.data.train_split = "all";
+  return cfg;
+}
+
 TEST(BackbonePretrain, LabelGridMapsCellCentresBackThroughResizeCropAndFlip) {
   const SemanticMap m = grid_map();
   // a 4 x 6 input, a 2 x 3 grid (cells of 2 x 2 pixels), the 6 x 4 map resized to 12 x 8 (scale 2), crop (2, 4):
@@ -235,12 +263,7 @@ TEST(BackbonePretrain, LearnsThePixelClassesAndWritesWeightsThatTrainingLoads) {
   const std::string& root = test::small_synth_dataset();
   test::TempDir d;
   Config cfg = pretrain_config(root);
-  BackbonePretrainOptions o;
-  o.out = (d / "backbone.pt");
-  o.steps = 40;
-  o.batch = 6;
-  o.log_every = 10;
-  o.eval_images = 24;
+  const BackbonePretrainOptions o = short_run(d / "backbone.pt", 0);
   const BackbonePretrainReport r = pretrain_backbone(cfg, o);
   EXPECT_EQ(r.steps, 40);
   EXPECT_EQ(r.train_images, 14 * 6);  // scene 1 only: scene 2 is the val split
@@ -268,13 +291,7 @@ TEST(BackbonePretrain, LearnsDepthWithTheDepthHead) {
   const std::string& root = test::small_synth_dataset();
   test::TempDir d;
   Config cfg = pretrain_config(root);
-  BackbonePretrainOptions o;
-  o.out = (d / "backbone.pt");
-  o.steps = 40;
-  o.batch = 6;
-  o.log_every = 10;
-  o.eval_images = 24;
-  o.depth_weight = 1.0;
+  BackbonePretrainOptions o = short_run(d / "backbone.pt", 1.0);
   const BackbonePretrainReport r = pretrain_backbone(cfg, o);
   EXPECT_LT(r.last_depth_loss, 0.75 * r.first_depth_loss) << r.json();
   EXPECT_LT(r.first_depth_loss, std::log(double(kPretrainDepthBins)) + 1.0) << r.json();
@@ -317,19 +334,10 @@ TEST(BackbonePretrain, JittersByDefaultWhateverTheConfigSaysAndNotWithNoPhotomet
 
 TEST(BackbonePretrain, DepthWeightOnMapsWithoutDepthIsAnErrorNamingTheMap) {
   test::TempDir d;
-  synth::SynthOptions s;
-  s.out = (d / "world");
-  s.scenes = 1;
-  s.samples_per_scene = 2;
-  s.width = 96;
-  s.height = 54;
-  s.threads = 2;
-  synth::generate(s);
-  Config cfg = pretrain_config(s.out);
-  cfg.data.train_split = "all";
+  const Config cfg = two_frame_world(d / "world", true);
   // every map rewritten as a world of before the depth maps: the class member only
   int rewritten = 0;
-  for (const auto& e : fs::recursive_directory_iterator(fs::path(s.out) / "semantic")) {
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(d / "world") / "semantic")) {
     if (e.path().extension() != ".npz") continue;
     const SemanticMap m = read_semantic_map(e.path().string());
     write_file_bytes(e.path().string(), synth::npz_bytes({{"semantics", {m.height, m.width}, &m.labels}}));
@@ -352,18 +360,8 @@ TEST(BackbonePretrain, DepthWeightOnMapsWithoutDepthIsAnErrorNamingTheMap) {
 
 TEST(BackbonePretrain, ADatasetWithoutSemanticMapsIsAnErrorThatSaysWhatToDo) {
   test::TempDir d;
-  synth::SynthOptions s;
-  s.out = (d / "nomaps");
-  s.scenes = 1;
-  s.samples_per_scene = 2;
-  s.width = 96;
-  s.height = 54;
-  s.threads = 2;
-  s.semantic_maps = false;
-  synth::generate(s);
-  EXPECT_FALSE(fs::exists(fs::path(s.out) / "semantic"));
-  Config cfg = pretrain_config(s.out);
-  cfg.data.train_split = "all";
+  const Config cfg = two_frame_world(d / "nomaps", false);
+  EXPECT_FALSE(fs::exists(fs::path(d / "nomaps") / "semantic"));
   BackbonePretrainOptions o;
   o.out = (d / "b.pt");
   const std::string e = test::error_of<DataError>([&] { pretrain_backbone(cfg, o); });
