@@ -75,6 +75,7 @@ struct Batch {
   torch::Tensor images;  // (B, 3, H, W) float
   torch::Tensor labels;  // (B, gh, gw) long, 255 = ignore
   torch::Tensor depth;   // (B, gh, gw) float metres, 0 = none (sky, outside the source); with_depth only
+  torch::Tensor depth_bins;  // (B, gh, gw) long, depth_bin of depth, 255 = none; with_depth only
 };
 
 // Loads `idx` with a training draw (train) or the test transform.
@@ -87,7 +88,10 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
   const int64_t B = int64_t(idx.size());
   b.images = torch::empty({B, 3, in_h, in_w}, torch::kFloat);
   b.labels = torch::empty({B, gh, gw}, torch::kLong);
-  if (with_depth) b.depth = torch::empty({B, gh, gw}, torch::kFloat);
+  if (with_depth) {
+    b.depth = torch::empty({B, gh, gw}, torch::kFloat);
+    b.depth_bins = torch::empty({B, gh, gw}, torch::kLong);
+  }
   const size_t plane = size_t(in_h) * size_t(in_w);
   for (int64_t i = 0; i < B; ++i) {
     const SegImage& im = imgs[idx[size_t(i)]];
@@ -111,21 +115,14 @@ Batch load_batch(const std::vector<SegImage>& imgs, const std::vector<size_t>& i
                     "the depth maps: generate the world again)");
       const auto dgrid = augmented_depth_grid(map, aug, gh, gw);
       float* d = b.depth.data_ptr<float>() + size_t(i) * dgrid.size();
-      for (size_t k = 0; k < dgrid.size(); ++k) d[k] = 0.1f * float(dgrid[k]);
+      int64_t* bin = b.depth_bins.data_ptr<int64_t>() + size_t(i) * dgrid.size();
+      for (size_t k = 0; k < dgrid.size(); ++k) {
+        d[k] = 0.1f * float(dgrid[k]);
+        bin[k] = dgrid[k] > 0 ? depth_bin(d[k]) : kIgnore;
+      }
     }
   }
   return b;
-}
-
-// Depth-bin targets of metres (0 = none -> kIgnore), as long.
-torch::Tensor depth_targets(const torch::Tensor& depth_m) {
-  auto z = depth_m.contiguous();
-  auto out = torch::full(z.sizes(), int64_t(kIgnore), torch::kLong);
-  const float* src = z.data_ptr<float>();
-  int64_t* dst = out.data_ptr<int64_t>();
-  for (int64_t i = 0; i < z.numel(); ++i)
-    if (src[i] > 0) dst[i] = depth_bin(src[i]);
-  return out;
 }
 
 double lr_at(const BackbonePretrainOptions& o, int64_t step) {
@@ -260,7 +257,7 @@ void score_held_out(ResNet& net, SegHead& head, SegHead* depth_head, const std::
     conf.add(b.labels.clamp_max(kSegClasses - 1), pred, b.labels.ne(kIgnore), "pretrain-backbone held-out batch");
     if (depth_head) {
       const torch::Tensor bins = (*depth_head)->forward(levels).argmax(1).cpu().contiguous();
-      const torch::Tensor target = depth_targets(b.depth);
+      const torch::Tensor& target = b.depth_bins;
       const int64_t* pb = bins.data_ptr<int64_t>();
       const int64_t* tb = target.data_ptr<int64_t>();
       const float* z = b.depth.data_ptr<float>();
@@ -306,8 +303,8 @@ void score_held_out(ResNet& net, SegHead& head, SegHead* depth_head, const std::
 /// The depth head's cross-entropy on the cells that see a surface (a batch of nothing but sky gives 0, not the
 /// NaN of a mean over nothing).
 torch::Tensor depth_loss_of(SegHead& depth_head, const std::vector<torch::Tensor>& levels,
-                            const torch::Tensor& depth_m) {
-  const torch::Tensor t = depth_targets(depth_m).to(levels[0].device());
+                            const torch::Tensor& depth_bins) {
+  const torch::Tensor t = depth_bins.to(levels[0].device());
   if (!t.ne(kIgnore).any().item<bool>()) return torch::zeros({}, levels[0].options());
   return torch::nn::functional::cross_entropy(depth_head->forward(levels), t,
                                               torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
@@ -346,11 +343,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
   ResNet net(ResNetOptions().depth(cfg.model.backbone.depth).frozen_stages(-1).norm_eval(false).with_cp(false));
   SW_CHECK(opt.depth_weight >= 0 && std::isfinite(opt.depth_weight),
            "pretrain-backbone: --depth-weight must be >= 0, got ", opt.depth_weight);
-  const bool with_depth = opt.depth_weight > 0;
-  if (with_depth)
-    SW_CHECK_DATA(!read_semantic_map(train_imgs.front().labels).depth_dm.empty(), "pretrain-backbone: semantic map '",
-                  train_imgs.front().labels, "' has no 'depth' member, which --depth-weight needs (worlds written by "
-                  "sparseworld synth before the depth maps: generate the world again)");
+  const bool with_depth = opt.depth_weight > 0;  // maps without depth: a DataError from the first batch (load_batch)
   SegHead head(net->out_channels(), kSegClasses);
   // made only when used: without it the random draws, and so the weights, are those of a segmentation-only run
   SegHead depth_head{nullptr};
@@ -403,7 +396,7 @@ BackbonePretrainReport pretrain_backbone(const Config& cfg, const BackbonePretra
     const torch::Tensor logits = head->forward(levels);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(
         logits, y, torch::nn::functional::CrossEntropyFuncOptions().ignore_index(kIgnore));
-    const torch::Tensor depth_loss = with_depth ? depth_loss_of(depth_head, levels, b.depth) : torch::Tensor();
+    const torch::Tensor depth_loss = with_depth ? depth_loss_of(depth_head, levels, b.depth_bins) : torch::Tensor();
     optim.zero_grads();
     (with_depth ? loss + opt.depth_weight * depth_loss : loss).backward();
     optim.step();
