@@ -80,6 +80,7 @@ foreach(area IN LISTS SW_AREAS)
     target_link_libraries(sw_${area} INTERFACE sw_deps ${SW_AREA_DEPS_${area}})
   endif()
 endforeach()
+target_link_libraries(sw_core PUBLIC ${CMAKE_DL_LIBS})  # dladdr: which BLAS serves sgemm_ (src/core/blas.h)
 target_include_directories(sw_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>"
                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/sparseworld>")
 # the version reaches one translation unit only (src/core/version.h), so a bump does not rebuild the project

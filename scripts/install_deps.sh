@@ -6,6 +6,11 @@ set -euo pipefail
 PKGS=(
   build-essential cmake ninja-build pkg-config   # (ccache is used when installed: docs/development.md)
   libtorch-dev            # LibTorch 1.13 (CPU)
+  libopenblas0-openmp     # its matrix products: without it libblas.so.3 is the netlib reference implementation and
+                          # a training step is ~1.4x slower (docs/performance.md, "CPU BLAS"); the OpenMP build shares
+                          # LibTorch's OpenMP threads instead of starting a pool of its own
+  libblas3                # that reference implementation beside it (alternatives priority 10, OpenBLAS 95): for the
+                          # test that the program names a reference BLAS when it gets one (tests/core/test_blas.cpp)
   libeigen3-dev libopencv-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev googletest zlib1g-dev libpng-dev libjpeg62-turbo-dev
   libgloo-dev             # headers of the Gloo backend inside LibTorch (c10d ProcessGroupGloo)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/blas.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/strings.h"
@@ -152,6 +153,7 @@ ModelBenchReport begin_report(const Config& cfg, const ModelBenchOptions& o, con
   rep.mode = mode;
   rep.device_name = device_name(d);
   rep.torch_version = compat::torch_version();
+  rep.blas = blas_info().name;
   rep.cuda_version = cuda_runtime_version();
   rep.config_hash = config_hash(cfg);
   rep.batch = o.batch;

@@ -300,7 +300,7 @@ std::string ModelBenchReport::json() const {
   json::Writer w;
   auto n = [&w](const char* k, double v) { w.key(k).number(v, 6); };
   w.begin_object(json::Writer::Layout::kInline).member("mode", mode).member("device", device_name);
-  w.member("torch", torch_version).member("cuda", cuda_version).member("config_hash", config_hash);
+  w.member("torch", torch_version).member("cuda", cuda_version).member("blas", blas).member("config_hash", config_hash);
   w.member("batch", batch).member("images_per_sample", images_per_sample).member("queries", queries);
   n("card_bf16_tflops", card_bf16_tflops);
   n("card_copy_gbps", card_copy_gbps);
@@ -325,8 +325,8 @@ std::string ModelBenchReport::json() const {
 
 std::string ModelBenchReport::table() const {
   std::ostringstream os;
-  os << "device " << device_name << ", LibTorch " << torch_version << ", CUDA " << cuda_version << ", config "
-     << config_hash << ", batch " << batch << ", " << images_per_sample << " images/sample, " << queries
+  os << "device " << device_name << ", LibTorch " << torch_version << ", CUDA " << cuda_version << ", CPU BLAS " << blas
+     << ", config " << config_hash << ", batch " << batch << ", " << images_per_sample << " images/sample, " << queries
      << " queries";
   if (card_bf16_tflops > 0)
     os << "; card measured: bf16 matmul " << std::fixed << std::setprecision(0) << card_bf16_tflops

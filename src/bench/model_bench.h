@@ -53,6 +53,7 @@ struct ModelBenchRow {
 struct ModelBenchReport {
   std::string mode = "infer";   ///< infer | train
   std::string device_name, torch_version, cuda_version, config_hash;
+  std::string blas;             ///< the CPU BLAS serving sgemm_ (core/blas.h)
   int64_t batch = 1, images_per_sample = 0, queries = 0;
   double card_bf16_tflops = 0;  ///< measured: 8192^3 bf16 matmul rate (CUDA only)
   double card_copy_gbps = 0;    ///< measured: device-to-device copy bandwidth, read + write bytes (CUDA only)

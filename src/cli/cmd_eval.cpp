@@ -4,6 +4,7 @@
 
 #include "cli/registry.h"
 #include "config/config.h"
+#include "core/device.h"
 #include "core/error.h"
 #include "train/checkpoint.h"
 #include "train/evaluator.h"
@@ -32,9 +33,7 @@ sw::cli::Register register_eval{{"eval", "Evaluate a checkpoint: 4D occupancy fo
                          app.add_flag("!--no-progress", a->run.progress, "no progress bar");
                          return [cfg, a]() {
                            sw::Config c = sw::load_config(cfg->paths, cfg->overrides);
-                           torch::Device dev = torch::kCPU;
-                           if (a->device == "cuda" || (a->device == "auto" && torch::cuda::is_available())) dev = torch::kCUDA;
-                           SW_CHECK(a->device != "cuda" || torch::cuda::is_available(), "--device cuda: CUDA is not available");
+                           const torch::Device dev = sw::parse_device(a->device);
                            sw::SparseWorld model(c.model, c.data.input_size[0], c.data.input_size[1]);
                            sw::CheckpointReader r(a->checkpoint);
                            r.load_module("model/", *model);

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "cli/registry.h"
+#include "core/blas.h"
 #include "core/cpu_allocator.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -22,7 +23,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off (before or after the subcommand)")
       ->capture_default_str();
   app.set_version_flag("--version", std::string("sparseworld ") + sw::version() + " (LibTorch " +
-                                         sw::compat::torch_version() + ")");
+                                         sw::compat::torch_version() + ", CPU BLAS " + sw::blas_info().name + ")");
 
   auto& cmds = sw::cli::commands();
   std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });

@@ -102,7 +102,12 @@ TEST(DataParallel, TwoProcessesMatchOneWithDoubleBatch) {
   // The key bias of every attention (the middle third of in_proj_bias) has a mathematically zero gradient
   // (softmax is shift-invariant), so any difference there is AdamW acting on rounding noise: it is reported
   // separately (measured: 0, the gradients are exactly zero) and kept out of the comparison.
-  double max_diff = 0, max_moved = 0, key_bias_diff = 0;
+  // The ego cross-attention's in_proj_bias has tiny gradients: AdamW's division by sqrt(v) turns rounding
+  // differences of the reduction order into steps of up to the learning rate (6 steps x 1e-3 at most). Measured
+  // 3.5e-5 to 2.2e-4 over runs on the netlib reference BLAS and on OpenBLAS (whose kernels sum a batch-2 and a
+  // batch-1 product in other orders; docs/performance.md, "CPU BLAS"); every other tensor 9e-6 or less on both.
+  const std::string noisy = "ego_cross_attn.attention.attn.in_proj_bias";
+  double max_diff = 0, max_moved = 0, key_bias_diff = 0, noisy_diff = 0;
   std::string worst;
   std::vector<std::pair<double, std::string>> all;
   for (auto& [k, v] : pa) {
@@ -117,20 +122,25 @@ TEST(DataParallel, TwoProcessesMatchOneWithDoubleBatch) {
     }
     const double d = (a - b).abs().max().item<double>();
     all.emplace_back(d, k);
+    max_moved = std::max(max_moved, (a - a0).abs().max().item<double>());
+    if (k == noisy) {
+      noisy_diff = d;
+      continue;
+    }
     if (d > max_diff) {
       max_diff = d;
       worst = k;
     }
-    max_moved = std::max(max_moved, (a - a0).abs().max().item<double>());
   }
   std::sort(all.rbegin(), all.rend());
   for (size_t i = 0; i < std::min<size_t>(5, all.size()); ++i) std::printf("  %.3g %s\n", all[i].first, all[i].second.c_str());
   std::printf("data parallel: attention key biases differ by up to %.3g\n", key_bias_diff);
-  std::printf("data parallel: max |p(1 proc, batch 2) - p(2 procs, batch 1)| = %.3g (%s); max |p - p_init| = %.3g\n",
-              max_diff, worst.c_str(), max_moved);
-  // Measured: 3.6e-5 for the ego cross-attention in_proj_bias (tiny gradients: AdamW's division by sqrt(v)
-  // amplifies rounding differences of the reduction order), 1e-6 or less for every other tensor.
+  std::printf("data parallel: max |p(1 proc, batch 2) - p(2 procs, batch 1)| = %.3g (%s), %s %.3g; "
+              "max |p - p_init| = %.3g\n",
+              max_diff, worst.c_str(), noisy.c_str(), noisy_diff, max_moved);
+  ASSERT_TRUE(pa.count(noisy)) << "the model has no " << noisy << ": update the test";
   EXPECT_LT(max_diff, 1e-4) << "worst parameter " << worst;
+  EXPECT_LT(noisy_diff, 1e-3) << noisy;
   EXPECT_GT(max_moved, 1e-3) << "training did not move the parameters: the comparison would prove nothing";
 }
 
