@@ -1,13 +1,17 @@
 // `sparseworld plot --log <work_dir>/metrics.jsonl --out curves.png`: learning curves as a PNG (OpenCV), the start
-// of finetuning marked.
-#ifdef SW_HAVE_OPENCV
+// of finetuning marked. A build without OpenCV (the offline GPU build, docs/development.md) still has the command,
+// which then says why it cannot draw instead of being an unknown word.
 #include <iostream>
 
 #include "cli/registry.h"
+#include "core/error.h"
+#ifdef SW_HAVE_OPENCV
 #include "train/plot.h"
+#endif
 
 namespace {
 
+#ifdef SW_HAVE_OPENCV
 struct PlotArgs {
   std::string log, out = "curves.png";
   sw::PlotOptions opts;
@@ -35,5 +39,18 @@ sw::cli::Register register_plot{{"plot", "Draw the learning curves of a training
                          };
                        }}};
 
-}  // namespace
+#else
+sw::cli::Register register_plot{{"plot", "Draw the learning curves of a training log (metrics.jsonl) to a PNG "
+                                         "(needs a build with OpenCV)",
+                                 [](CLI::App& app) -> std::function<int()> {
+                                   auto log = std::make_shared<std::string>();
+                                   app.add_option("--log", *log, "the trainer's <work_dir>/metrics.jsonl")->required();
+                                   app.allow_extras();
+                                   return [log]() -> int {
+                                     SW_THROW(sw::Error, "plot: this build has no OpenCV, which plot draws with; copy ",
+                                              *log, " to a machine with the CPU build and run sparseworld plot there");
+                                   };
+                                 }}};
 #endif  // SW_HAVE_OPENCV
+
+}  // namespace
