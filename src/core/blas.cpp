@@ -3,9 +3,7 @@
 #include <dlfcn.h>
 #include <spdlog/spdlog.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <memory>
 
 namespace sw {
 namespace {
