@@ -22,8 +22,11 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off (before or after the subcommand)")
       ->capture_default_str();
-  app.set_version_flag("--version", std::string("sparseworld ") + sw::version() + " (LibTorch " +
-                                         sw::compat::torch_version() + ", CPU BLAS " + sw::blas_info().name + ")");
+  // built only when asked for: the BLAS lookup (core/blas.h) stays out of every other command's start-up
+  app.set_version_flag("--version", std::function<std::string()>([] {
+                         return std::string("sparseworld ") + sw::version() + " (LibTorch " +
+                                sw::compat::torch_version() + ", CPU BLAS " + sw::blas_info().name + ")";
+                       }));
 
   auto& cmds = sw::cli::commands();
   std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
