@@ -61,7 +61,8 @@ sw::cli::Register register_plot{{"plot", "Draw the learning curves of a training
                                    auto a = add_plot_options(app);
                                    return [a]() -> int {
                                      SW_THROW(sw::Error, "plot: this build has no OpenCV, which plot draws with; copy ",
-                                              a->log, " to a machine with the CPU build and run sparseworld plot there");
+                                              a->log, " to a machine with the CPU build and run sparseworld plot",
+                                              " there");
                                    };
                                  }}};
 #endif  // SW_HAVE_OPENCV
