@@ -126,7 +126,8 @@ void LogHook::after_step(TrainSession& s, LoopState& st, const std::map<std::str
   s.reduce_values(vals);
   std::map<std::string, double> avg;
   size_t vi = 0;
-  for (auto& [k, v] : window_) avg["train/loss/" + k] = vals[vi++] / s.env.world_size;
+  for (auto& [k, v] : window_)
+    avg[k == kGradNormTerm ? "train/grad_norm" : "train/loss/" + k] = vals[vi++] / s.env.world_size;
   avg["train/lr"] = st.lr;
   if (s.main_rank) {
     for (auto& [k, v] : avg) logs_->tb->add_scalar(k, v, st.global_step);

@@ -22,7 +22,8 @@ class TrainHook {
   virtual ~TrainHook() = default;
   virtual void before_epoch(TrainSession&, LoopState&) {}
   virtual void before_step(TrainSession&, LoopState&) {}
-  /// After a step that updated the weights (skipped steps call nothing); `terms` are its mean loss terms.
+  /// After a step that updated the weights (skipped steps call nothing); `terms` are its mean loss terms and,
+  /// with gradient clipping on, kGradNormTerm (train/train_session.h).
   virtual void after_step(TrainSession&, LoopState&, const std::map<std::string, double>& /*terms*/) {}
   virtual void after_epoch(TrainSession&, LoopState&) {}
   /// The loop stops mid-schedule (a signal, or TrainOptions::max_steps) after `state.iter`.

@@ -299,9 +299,14 @@ bool TrainSession::step(const LoopState& state, std::map<std::string, double>& t
     return false;
   }
   allreduce_gradients(*collective, *model);
-  if (cfg.train.grad_clip > 0) clip_grad_norm(params, cfg.train.grad_clip, optim_impl);
+  torch::Tensor grad_norm;
+  if (cfg.train.grad_clip > 0) grad_norm = clip_grad_norm(params, cfg.train.grad_clip, optim_impl);
   optimizer->step();
   tass.apply(*sched);
+  // read back with the loss terms (one transfer; the per-tensor clipping path returns a host scalar);
+  // add_loss_terms divides every value by `accum`
+  if (grad_norm.defined())
+    pending_terms.emplace_back(kGradNormTerm, grad_norm.to(device) * static_cast<double>(accum));
   add_loss_terms(pending_terms, static_cast<double>(accum), terms);
   return true;
 }

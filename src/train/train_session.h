@@ -44,6 +44,9 @@ struct ResumePlan {
 /// `opts.allow_config_change` is off (the list names every such key with both values).
 ResumePlan plan_resume(const Config& cfg, const TrainOptions& opts, const CheckpointManager& ckpts);
 
+/// The key of the gradient norm in a step's terms (TrainSession::step); logged as train/grad_norm.
+inline constexpr const char* kGradNormTerm = "grad_norm";
+
 /// The loop's position, shared by the loop and its hooks.
 struct LoopState {
   int64_t epoch = 0;             ///< 0-based
@@ -79,7 +82,8 @@ class TrainSession {
 
   /// One optimiser step over train.grad_accum micro-batches with `state.stamps`. Returns false when a loss
   /// was not finite on any rank (the step is skipped everywhere; the TASS statistics still count the forward
-  /// passes); on success `terms` holds the step's mean loss terms ("total" and the named ones).
+  /// passes); on success `terms` holds the step's mean loss terms ("total" and the named ones) and, with
+  /// train.grad_clip > 0, kGradNormTerm: the global L2 norm of the gradients before clipping.
   bool step(const LoopState& state, std::map<std::string, double>& terms);
 
   /// Sum over ranks of CPU values (every rank calls it).

@@ -189,6 +189,59 @@ TEST(Trainer, HooksSeeEveryPointOfTheLoopInOrder) {
   EXPECT_EQ(rec3->steps.back(), 12);
 }
 
+/// After each step: the logged gradient norm and the L2 norm of the gradients the optimiser used (after clipping).
+class GradNormHook : public TrainHook {
+ public:
+  std::vector<double> logged, applied;
+  bool missing = false;
+  void after_step(TrainSession& s, LoopState&, const std::map<std::string, double>& terms) override {
+    double sq = 0;
+    for (const auto& p : s.params)
+      if (p.grad().defined()) sq += p.grad().to(torch::kDouble).pow(2).sum().item<double>();
+    applied.push_back(std::sqrt(sq));
+    const auto it = terms.find(kGradNormTerm);
+    if (it == terms.end()) missing = true;
+    else logged.push_back(it->second);
+  }
+};
+
+// The global gradient norm before clipping is in every step's terms and in metrics.jsonl (train/grad_norm): with a
+// limit no step reaches it equals the norm of the gradients the update used; with a limit every step exceeds, those
+// gradients are scaled to the limit and the logged norm is larger; without clipping there is no such value.
+TEST(Trainer, LogsTheGradientNormBeforeClipping) {
+  for (double clip : {1e9, 1e-4, 0.0}) {
+    SCOPED_TRACE("train.grad_clip " + std::to_string(clip));
+    test::TempDir d;
+    TrainOptions o;
+    o.progress = false;
+    o.device = "cpu";
+    o.max_steps = 3;
+    auto rec = std::make_shared<GradNormHook>();
+    o.hooks.push_back(rec);
+    train(tiny_config(d / "run", "", {"train.grad_clip=" + std::to_string(clip)}), o);
+    ASSERT_EQ(rec->applied.size(), 3u);
+    const std::string jsonl = test::read_file(d / "run/metrics.jsonl");
+    if (clip == 0.0) {
+      EXPECT_TRUE(rec->missing);
+      EXPECT_EQ(jsonl.find("train/grad_norm"), std::string::npos);
+      continue;
+    }
+    ASSERT_FALSE(rec->missing);
+    ASSERT_EQ(rec->logged.size(), 3u);
+    EXPECT_NE(jsonl.find("\"train/grad_norm\":"), std::string::npos);
+    EXPECT_EQ(jsonl.find("train/loss/grad_norm"), std::string::npos) << "the norm is not a loss term";
+    for (size_t i = 0; i < 3; ++i) {
+      ASSERT_TRUE(std::isfinite(rec->logged[i]));
+      if (clip > 1.0) {
+        EXPECT_NEAR(rec->logged[i], rec->applied[i], 1e-5 * rec->applied[i]) << "step " << i;
+      } else {
+        EXPECT_GT(rec->logged[i], 100 * clip) << "step " << i;
+        EXPECT_NEAR(rec->applied[i], clip, 1e-3 * clip) << "step " << i;
+      }
+    }
+  }
+}
+
 TEST(Trainer, RefusesChangedConfigOnResume) {
   test::TempDir a;
   TrainOptions o;
