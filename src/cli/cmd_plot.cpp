@@ -7,29 +7,22 @@
 
 #include "cli/registry.h"
 #include "core/error.h"
-#ifdef SW_HAVE_OPENCV
-#include "train/plot.h"
-#endif
+#include "train/plot.h"  // declarations only: PlotOptions needs no OpenCV
 
 namespace {
 
 struct PlotArgs {
   std::string log, out = "curves.png";
-  int width = 1200, smooth = 5;  // PlotOptions's defaults (train/plot.h)
+  sw::PlotOptions opts;
 };
 
 /// The options are the same with and without OpenCV, so that a script written for one build runs on the other.
 std::shared_ptr<PlotArgs> add_plot_options(CLI::App& app) {
   auto a = std::make_shared<PlotArgs>();
-#ifdef SW_HAVE_OPENCV
-  const sw::PlotOptions defaults;
-  a->width = defaults.width;
-  a->smooth = defaults.smooth;
-#endif
   app.add_option("--log", a->log, "the trainer's <work_dir>/metrics.jsonl")->required();
   app.add_option("--out", a->out, "PNG to write")->capture_default_str();
-  app.add_option("--width", a->width, "image width (px)")->capture_default_str()->check(CLI::Range(400, 8000));
-  app.add_option("--smooth", a->smooth, "moving-average window of the loss curves")
+  app.add_option("--width", a->opts.width, "image width (px)")->capture_default_str()->check(CLI::Range(400, 8000));
+  app.add_option("--smooth", a->opts.smooth, "moving-average window of the loss curves")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));
   return a;
@@ -40,10 +33,7 @@ sw::cli::Register register_plot{{"plot", "Draw the learning curves of a training
                                  [](CLI::App& app) -> std::function<int()> {
                                    auto a = add_plot_options(app);
                                    return [a]() {
-                                     sw::PlotOptions opts;
-                                     opts.width = a->width;
-                                     opts.smooth = a->smooth;
-                                     auto titles = sw::plot_learning_curves(a->log, a->out, opts);
+                                     auto titles = sw::plot_learning_curves(a->log, a->out, a->opts);
                                      std::cout << "plot: wrote " << a->out << " (" << titles.size() << " panels:";
                                      for (const auto& t : titles) std::cout << " [" << t << "]";
                                      std::cout << ")";
