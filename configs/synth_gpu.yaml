@@ -24,3 +24,7 @@ train:
   max_iters_per_epoch: 100
   eval_interval: 4            # the learning curve: 48 held-out samples every 4 epochs and after the last
   eval_max_samples: 48
+  loss:
+    traj_weight: 0.1          # the planning terms at a tenth: at 1.0 they set every clipped update's size (docs/training.md,
+                              # "The trajectory terms' weight"); on this world mIoU 0 s 19.3 against 18.2, car 7.3 against
+                              # 4.4 %, truck 13.3 against 6.8 %, forecast still above copying ("One GPU")
