@@ -52,6 +52,7 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   const torch::Tensor gt_flat = gt.to(logits.device()).reshape({-1}).to(torch::kLong);
   const torch::Tensor label = torch::where(inside, gt_flat.index_select(0, flat), torch::full_like(flat, c));
   const torch::Tensor on_occ = label.lt(c);
+  add_gt_reach(row, inside, keep.logical_and(arg.eq(label)), gt_flat);
 
   const torch::Tensor bin = (max_score * kBins).floor().clamp(0, kBins - 1).to(torch::kLong);
   for (int which = 0; which < 2; ++which) {
@@ -84,6 +85,31 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   }
 }
 
+void ScoreDiagnostics::add_gt_reach(const torch::Tensor& row, const torch::Tensor& inside,
+                                    const torch::Tensor& right_kept, const torch::Tensor& gt_flat) {
+  const int64_t c = vox_.num_classes();
+  const auto dims = vox_.grid_dims();
+  const int64_t nvox = dims[0] * dims[1] * dims[2];
+  auto voxels_of = [&](const torch::Tensor& sel) {  // bool (nvox,): the voxels the selected points fall in
+    return torch::zeros({nvox}, gt_flat.options().dtype(torch::kBool)).index_fill_(0, row.masked_select(sel), true);
+  };
+  const torch::Tensor hit = voxels_of(inside);
+  const torch::Tensor good = voxels_of(inside.logical_and(right_kept));
+  const torch::Tensor occ = gt_flat.lt(c);
+  const torch::Tensor lab = gt_flat.masked_select(occ);
+  auto count = [&](const torch::Tensor& mask) {
+    return mask.defined() ? torch::bincount(gt_flat.masked_select(occ.logical_and(mask)), {}, c).cpu()
+                          : torch::bincount(lab, {}, c).cpu();
+  };
+  const auto n = count({}), reached = count(hit), right = count(good);
+  for (int64_t k = 0; k < c; ++k) {
+    ClassRow& r = classes_[static_cast<size_t>(k)];
+    r.gt_voxels += n[k].item<int64_t>();
+    r.gt_reached += reached[k].item<int64_t>();
+    r.gt_right_kept += right[k].item<int64_t>();
+  }
+}
+
 std::map<std::string, double> ScoreDiagnostics::scalars(const std::string& prefix) const {
   std::map<std::string, double> out;
   const int64_t total = occupied_.points + free_.points;
@@ -102,8 +128,13 @@ std::map<std::string, double> ScoreDiagnostics::scalars(const std::string& prefi
   const auto& names = occ::kLabelNames;
   for (size_t k = 0; k < classes_.size() && k < names.size(); ++k) {
     const ClassRow& r = classes_[k];
-    if (r.points == 0) continue;
     const std::string p = prefix + "class/" + names[k] + "/";
+    if (r.gt_voxels > 0) {
+      out[p + "gt_voxels"] = static_cast<double>(r.gt_voxels);
+      out[p + "gt_reached"] = share(r.gt_reached, r.gt_voxels);
+      out[p + "gt_right_kept"] = share(r.gt_right_kept, r.gt_voxels);
+    }
+    if (r.points == 0) continue;
     out[p + "points"] = static_cast<double>(r.points);
     out[p + "true_score"] = r.true_score_sum / static_cast<double>(r.points);
     out[p + "argmax"] = share(r.argmax_right, r.points);
@@ -115,7 +146,7 @@ std::map<std::string, double> ScoreDiagnostics::scalars(const std::string& prefi
 std::string score_diagnostics_unit(const std::string& key) {
   if (key.rfind("diagnostics/scores/", 0) != 0) return "";
   auto ends = [&](const std::string& s) { return key.size() >= s.size() && key.compare(key.size() - s.size(), s.size(), s) == 0; };
-  if (ends("/points")) return "count";
+  if (ends("/points") || ends("/gt_voxels")) return "count";
   if (ends("/true_score") || key.find("/max_score_") != std::string::npos) return "probability";
   return "percent";
 }

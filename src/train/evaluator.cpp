@@ -68,6 +68,15 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
   }
   spdlog::info("eval: 0s points on occupied voxels per GT class, share % / true-class score / right arg-max % / right "
                "and kept %: {}", rows);
+  std::string reach;
+  for (size_t k = 0; k < it->second.classes().size(); ++k) {
+    const auto& r = it->second.classes()[k];
+    if (r.gt_voxels == 0) continue;
+    const double g = static_cast<double>(r.gt_voxels);
+    reach += fmt::format("{}{} {:.1f}/{:.1f}", reach.empty() ? "" : ", ", names[k],
+                         100.0 * static_cast<double>(r.gt_reached) / g, 100.0 * static_cast<double>(r.gt_right_kept) / g);
+  }
+  spdlog::info("eval: 0s GT voxels per class holding a point % / a kept point of the class %: {}", reach);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "core/error.h"
 #include "core/occ_labels.h"
@@ -73,6 +75,43 @@ TEST(ScoreDiagnostics, SortsPointsByTheGtVoxelTheyLandInAndCountsWhatTheVoxelisa
   EXPECT_EQ(sw::score_diagnostics_unit("diagnostics/scores/2s/occupied/max_score_p50"), "probability");
   EXPECT_EQ(sw::score_diagnostics_unit("diagnostics/scores/2s/free/kept"), "percent");
   EXPECT_EQ(sw::score_diagnostics_unit("miou/0s"), "");
+}
+
+TEST(ScoreDiagnostics, CountsFromTheGtSideWhichVoxelsOfEachClassThePointsReach) {
+  auto gt = torch::full({200, 200, 16}, kFree, torch::kUInt8);
+  for (auto [i, j] : {std::pair{50, 50}, {50, 51}, {52, 50}, {60, 60}}) gt[i][j][4] = 4;  // four car voxels
+  gt[10][10][4] = 16;  // vegetation that no point comes near
+  // one query: a kept car point on car voxel (50,50), a road-scored point on car voxel (50,51), a car point on the
+  // free voxel (51,50) next to car voxel (52,50); car voxels (52,50) and (60,60) hold no point
+  std::vector<std::vector<float>> pos{voxel_centre_norm(50, 50, 4), voxel_centre_norm(50, 51, 4),
+                                      voxel_centre_norm(51, 50, 4)};
+  auto points = torch::zeros({1, 3, 3});
+  for (int r = 0; r < 3; ++r)
+    for (int a = 0; a < 3; ++a) points[0][r][a] = pos[r][a];
+  auto logits = torch::full({1, 3, 17}, logit(0.01));
+  logits[0][0][4] = logit(0.9);
+  logits[0][1][11] = logit(0.8);
+  logits[0][2][4] = logit(0.9);
+  sw::ScoreDiagnostics d{sw::VoxelizeOptions{}};
+  d.add(logits, points, gt);
+  const auto& car = d.classes()[4];
+  EXPECT_EQ(car.gt_voxels, 4);
+  EXPECT_EQ(car.gt_reached, 2);     // (50,50) and (50,51)
+  EXPECT_EQ(car.gt_right_kept, 1);  // (50,50): its point is kept with arg-max car; (50,51)'s is road
+  EXPECT_EQ(d.classes()[16].gt_voxels, 1);
+  EXPECT_EQ(d.classes()[16].gt_reached, 0);
+  EXPECT_EQ(d.classes()[11].gt_voxels, 0);
+  d.add(logits, points, gt);  // a second sample: counts add up, shares stay
+  EXPECT_EQ(d.classes()[4].gt_voxels, 8);
+  const auto s = d.scalars("diagnostics/scores/0s/");
+  EXPECT_NEAR(s.at("diagnostics/scores/0s/class/car/gt_voxels"), 8.0, 0);
+  EXPECT_NEAR(s.at("diagnostics/scores/0s/class/car/gt_reached"), 0.5, 1e-12);
+  EXPECT_NEAR(s.at("diagnostics/scores/0s/class/car/gt_right_kept"), 0.25, 1e-12);
+  EXPECT_NEAR(s.at("diagnostics/scores/0s/class/vegetation/gt_reached"), 0.0, 0);
+  EXPECT_EQ(s.count("diagnostics/scores/0s/class/vegetation/points"), 0u);  // GT but no points on it
+  EXPECT_EQ(s.count("diagnostics/scores/0s/class/driveable_surface/gt_voxels"), 0u);  // no GT voxels: no gt_ keys
+  EXPECT_EQ(sw::score_diagnostics_unit("diagnostics/scores/0s/class/car/gt_voxels"), "count");
+  EXPECT_EQ(sw::score_diagnostics_unit("diagnostics/scores/0s/class/car/gt_reached"), "percent");
 }
 
 TEST(ScoreDiagnostics, TheCentroidRuleAndPointsOutsideTheGrid) {
