@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <array>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -22,17 +23,23 @@ std::vector<float> voxel_centre_norm(int i, int j, int k) {
 
 float logit(double p) { return static_cast<float>(std::log(p / (1 - p))); }
 
+// one query whose points are the centres of the given voxels (i, j, k): (1, R, 3) normalised
+torch::Tensor query_at_voxels(const std::vector<std::array<int, 3>>& voxels) {
+  auto points = torch::zeros({1, static_cast<int64_t>(voxels.size()), 3});
+  for (size_t r = 0; r < voxels.size(); ++r) {
+    const auto c = voxel_centre_norm(voxels[r][0], voxels[r][1], voxels[r][2]);
+    for (int a = 0; a < 3; ++a) points[0][static_cast<int64_t>(r)][a] = c[static_cast<size_t>(a)];
+  }
+  return points;
+}
+
 TEST(ScoreDiagnostics, SortsPointsByTheGtVoxelTheyLandInAndCountsWhatTheVoxelisationKeeps) {
   auto gt = torch::full({200, 200, 16}, kFree, torch::kUInt8);
   gt[100][100][2] = 4;   // car
   gt[101][100][2] = 11;  // driveable surface
   // one query, four points within 1 m of each other: on the car (car 0.91: right and kept), on the road (car 0.62:
   // wrong arg-max, kept), on the road again (road 0.31: right, below 0.35), on free space (road 0.8: kept)
-  std::vector<std::vector<float>> pos{voxel_centre_norm(100, 100, 2), voxel_centre_norm(101, 100, 2),
-                                      voxel_centre_norm(101, 100, 2), voxel_centre_norm(100, 101, 2)};
-  auto points = torch::zeros({1, 4, 3});
-  for (int r = 0; r < 4; ++r)
-    for (int a = 0; a < 3; ++a) points[0][r][a] = pos[r][a];
+  const auto points = query_at_voxels({{100, 100, 2}, {101, 100, 2}, {101, 100, 2}, {100, 101, 2}});
   auto logits = torch::full({1, 4, 17}, logit(0.01));
   logits[0][0][4] = logit(0.91);
   logits[0][1][4] = logit(0.62);
@@ -83,11 +90,7 @@ TEST(ScoreDiagnostics, CountsFromTheGtSideWhichVoxelsOfEachClassThePointsReach) 
   gt[10][10][4] = 16;  // vegetation that no point comes near
   // one query: a kept car point on car voxel (50,50), a road-scored point on car voxel (50,51), a car point on the
   // free voxel (51,50) next to car voxel (52,50); car voxels (52,50) and (60,60) hold no point
-  std::vector<std::vector<float>> pos{voxel_centre_norm(50, 50, 4), voxel_centre_norm(50, 51, 4),
-                                      voxel_centre_norm(51, 50, 4)};
-  auto points = torch::zeros({1, 3, 3});
-  for (int r = 0; r < 3; ++r)
-    for (int a = 0; a < 3; ++a) points[0][r][a] = pos[r][a];
+  const auto points = query_at_voxels({{50, 50, 4}, {50, 51, 4}, {51, 50, 4}});
   auto logits = torch::full({1, 3, 17}, logit(0.01));
   logits[0][0][4] = logit(0.9);
   logits[0][1][11] = logit(0.8);
