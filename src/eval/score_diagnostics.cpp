@@ -52,7 +52,9 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   const torch::Tensor gt_flat = gt.to(logits.device()).reshape({-1}).to(torch::kLong);
   const torch::Tensor label = torch::where(inside, gt_flat.index_select(0, flat), torch::full_like(flat, c));
   const torch::Tensor on_occ = label.lt(c);
-  add_gt_reach(row, inside, keep.logical_and(arg.eq(label)), gt_flat);
+  const torch::Tensor right_pt = arg.eq(label);  // never for free space or outside the grid (label c)
+  const torch::Tensor right_kept_pt = right_pt.logical_and(keep);
+  add_gt_reach(row, inside, right_kept_pt, gt_flat);
 
   const torch::Tensor bin = (max_score * kBins).floor().clamp(0, kBins - 1).to(torch::kLong);
   for (int which = 0; which < 2; ++which) {
@@ -70,8 +72,8 @@ void ScoreDiagnostics::add(const torch::Tensor& logits, const torch::Tensor& poi
   if (lab.numel() == 0) return;
   const torch::Tensor sc = scores.index_select(0, torch::nonzero(on_occ).reshape({-1}));
   const torch::Tensor true_score = sc.gather(1, lab.unsqueeze(1)).squeeze(1).to(torch::kFloat64);
-  const torch::Tensor right = arg.masked_select(on_occ).eq(lab);
-  const torch::Tensor right_kept = right.logical_and(keep.masked_select(on_occ));
+  const torch::Tensor right = right_pt.masked_select(on_occ);
+  const torch::Tensor right_kept = right_kept_pt.masked_select(on_occ);
   const auto n = torch::bincount(lab, {}, c).cpu();
   const auto ts = torch::bincount(lab, true_score, c).cpu();
   const auto ar = torch::bincount(lab.masked_select(right), {}, c).cpu();
@@ -93,20 +95,20 @@ void ScoreDiagnostics::add_gt_reach(const torch::Tensor& row, const torch::Tenso
   auto voxels_of = [&](const torch::Tensor& sel) {  // bool (nvox,): the voxels the selected points fall in
     return torch::zeros({nvox}, gt_flat.options().dtype(torch::kBool)).index_fill_(0, row.masked_select(sel), true);
   };
-  const torch::Tensor hit = voxels_of(inside);
-  const torch::Tensor good = voxels_of(inside.logical_and(right_kept));
   const torch::Tensor occ = gt_flat.lt(c);
-  const torch::Tensor lab = gt_flat.masked_select(occ);
-  auto count = [&](const torch::Tensor& mask) {
-    return mask.defined() ? torch::bincount(gt_flat.masked_select(occ.logical_and(mask)), {}, c).cpu()
-                          : torch::bincount(lab, {}, c).cpu();
+  auto per_class = [&](const torch::Tensor& voxels) {  // GT voxels of each class among `voxels` (occupied ones)
+    return torch::bincount(gt_flat.masked_select(voxels), {}, c);
   };
-  const auto n = count({}), reached = count(hit), right = count(good);
+  // one host transfer: rows = all GT voxels, those holding a point, those holding a kept point of their class
+  const torch::Tensor counts = torch::stack({per_class(occ), per_class(occ.logical_and(voxels_of(inside))),
+                                             per_class(occ.logical_and(voxels_of(inside.logical_and(right_kept))))})
+                                   .cpu();
+  const auto a = counts.accessor<int64_t, 2>();
   for (int64_t k = 0; k < c; ++k) {
     ClassRow& r = classes_[static_cast<size_t>(k)];
-    r.gt_voxels += n[k].item<int64_t>();
-    r.gt_reached += reached[k].item<int64_t>();
-    r.gt_right_kept += right[k].item<int64_t>();
+    r.gt_voxels += a[0][k];
+    r.gt_reached += a[1][k];
+    r.gt_right_kept += a[2][k];
   }
 }
 

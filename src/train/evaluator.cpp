@@ -55,10 +55,16 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
   }
   const auto it = diag.find(0);
   if (it == diag.end()) return;
-  std::string rows;
+  std::string rows, reach;
   const auto& names = occ::kLabelNames;
   for (size_t k = 0; k < it->second.classes().size(); ++k) {
     const auto& r = it->second.classes()[k];
+    if (r.gt_voxels > 0) {
+      const double g = static_cast<double>(r.gt_voxels);
+      reach += fmt::format("{}{} {:.1f}/{:.1f}", reach.empty() ? "" : ", ", names[k],
+                           100.0 * static_cast<double>(r.gt_reached) / g,
+                           100.0 * static_cast<double>(r.gt_right_kept) / g);
+    }
     if (r.points == 0) continue;
     rows += fmt::format("{}{} {:.0f}/{:.2f}/{:.0f}/{:.0f}", rows.empty() ? "" : ", ", names[k],
                         100.0 * static_cast<double>(r.points) / static_cast<double>(std::max<int64_t>(it->second.occupied().points, 1)),
@@ -68,14 +74,6 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
   }
   spdlog::info("eval: 0s points on occupied voxels per GT class, share % / true-class score / right arg-max % / right "
                "and kept %: {}", rows);
-  std::string reach;
-  for (size_t k = 0; k < it->second.classes().size(); ++k) {
-    const auto& r = it->second.classes()[k];
-    if (r.gt_voxels == 0) continue;
-    const double g = static_cast<double>(r.gt_voxels);
-    reach += fmt::format("{}{} {:.1f}/{:.1f}", reach.empty() ? "" : ", ", names[k],
-                         100.0 * static_cast<double>(r.gt_reached) / g, 100.0 * static_cast<double>(r.gt_right_kept) / g);
-  }
   spdlog::info("eval: 0s GT voxels per class holding a point % / a kept point of the class %: {}", reach);
 }
 
