@@ -36,11 +36,17 @@ CONFIG=configs/synth_gpu.yaml
 left() { echo $(( DEADLINE - ($(date +%s) - T0) )); }
 say() { echo "gpu_world_model: $* ($(( $(date +%s) - T0 )) s)"; }
 
-stamp="$DATA/.world_24x40_seed5"
+stamp="$DATA/.demo_gpu_24x40_seed5_gt-observed"  # (a .demo_* name: synth --overwrite may replace it)
 if [ ! -f "$stamp" ]; then
   say "generating the synthetic world (24 scenes x 40 key frames, 6 held out) in $DATA"
-  "$BIN" synth --overwrite --out "$DATA" --scenes 24 --samples-per-scene 40 --image-size 352x198 --seed 5
+  rm -f "$DATA/.world_24x40_seed5"  # the stamp of the complete-GT worlds written before --gt
+  "$BIN" synth --overwrite --out "$DATA" --scenes 24 --samples-per-scene 40 --image-size 352x198 --seed 5 --gt observed
   touch "$stamp"
+  if [ -d "$WORK" ]; then  # its checkpoints and backbone belong to the world just replaced
+    old="$WORK.$(date +%Y%m%d-%H%M%S)"
+    say "$WORK holds a run on the earlier world; moved to $old"
+    mv "$WORK" "$old"
+  fi
 fi
 "$BIN" data check --dataroot "$DATA" --version v1.0-synth > /dev/null
 mkdir -p "$WORK"

@@ -15,6 +15,7 @@ sw::cli::Register register_synth{
      [](CLI::App& app) -> std::function<int()> {
        auto opt = std::make_shared<sw::synth::SynthOptions>();
        auto size = std::make_shared<std::string>("352x198");
+       auto gt = std::make_shared<std::string>("observed");
        app.add_option("--out", opt->out,
                       "output folder (v1.0-synth/, samples/, gts/): absent or empty, unless --overwrite")
            ->capture_default_str();
@@ -33,10 +34,16 @@ sw::cli::Register register_synth{
        app.add_flag("!--no-semantic-maps", opt->semantic_maps,
                     "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes and depths pretrain-backbone "
                     "learns from)");
+       app.add_option("--gt", *gt,
+                      "Occ3D semantics: 'observed' keeps the occupied voxels a camera or the lidar saw at some key "
+                      "frame of the scene (like Occ3D's accumulated lidar), 'complete' every voxel the objects fill")
+           ->check(CLI::IsMember({"observed", "complete"}))
+           ->capture_default_str();
        app.add_flag("--lidar", opt->lidar_files, "also write samples/LIDAR_TOP/*.pcd.bin (float32 x 5, lidar frame)");
        app.add_flag("--overwrite", opt->overwrite,
                     "replace the synthetic world in a non-empty --out (refused if the folder holds anything else)");
-       return [opt, size]() {
+       return [opt, size, gt]() {
+         opt->observed_gt = *gt == "observed";
          int w = 0, h = 0;
          char tail = 0;
          if (std::sscanf(size->c_str(), "%dx%d%c", &w, &h, &tail) != 2)

@@ -153,7 +153,7 @@ SampleRender render_sample(const World& world, int k, const SynthOptions& opt) {
     out.images.push_back(render_camera(index, world, out.cams[c], out.ego2world,
                                        hash_combine(world.seed, uint64_t(k) * 16 + c), &stamp, &ray_id));
   out.lidar = lidar_scan(index, world, out.ego2world, opt.lidar_azimuth_steps, &stamp, &ray_id);
-  out.gt = voxelize(index, world, out.ego2world);
+  out.gt = voxelize(index, world, out.ego2world, &out.owner);
   camera_visibility(out.cams, out.images, &out.gt);
   lidar_visibility(out.lidar, &out.gt);
 
@@ -410,8 +410,9 @@ const std::vector<std::string>& channels() {
   return c;
 }
 
-/// The files of key frame k of scene s: the camera JPEGs, the semantic maps, the LiDAR sweep, labels.npz.
-void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRender& r) {
+/// The sensor files of key frame k of scene s: the camera JPEGs, the semantic maps, the LiDAR sweep; then releases
+/// the pixels that the GT does not need (rgb, depth_dm, cls).
+void write_sensor_files(const SynthOptions& opt, int s, int k, SampleRender& r) {
   const int64_t ts = key_frame_timestamp(s, k);
   const fs::path out(opt.out);
   for (size_t c = 0; c < r.cams.size(); ++c)
@@ -435,6 +436,16 @@ void write_sample_files(const SynthOptions& opt, int s, int k, const SampleRende
     }
     write_file_bytes((out / sensor_filename(opt, s, kLidar, ts, ".pcd.bin")).string(), bin);
   }
+  for (CameraImage& im : r.images) {
+    std::vector<uint8_t>().swap(im.rgb);
+    std::vector<uint16_t>().swap(im.depth_dm);
+    std::vector<uint8_t>().swap(im.cls);
+  }
+}
+
+/// gts/<scene>/<sample token>/labels.npz of key frame k of scene s.
+void write_gt_file(const SynthOptions& opt, int s, int k, const SampleRender& r) {
+  const fs::path out(opt.out);
   std::vector<int64_t> shape = {occ::kGridX, occ::kGridY, occ::kGridZ};
   write_file_bytes((out / "gts" / scene_name(s) / make_token(opt.seed, "sample", s, k) / "labels.npz").string(),
               npz_bytes({{"semantics", shape, &r.gt.semantics},
@@ -617,22 +628,20 @@ SynthStats write_world(const SynthOptions& opt) {
   std::vector<std::vector<SampleRender::Annotation>> anns(size_t(S) * N);
   std::vector<Pose> poses(size_t(S) * N);
   int done = 0;
-  std::mutex progress_mu;
   const int total = S * N;
-  parallel_for(total, threads, [&](int task) {
-    int s = task / N, k = task % N;
-    SampleRender r = render_sample(worlds[size_t(s)], k, opt);
-    write_sample_files(opt, s, k, r);
-    anns[size_t(task)] = std::move(r.annotations);
-    poses[size_t(task)] = r.ego2world;
-    int d = 0;
-    {
-      std::lock_guard<std::mutex> lock(progress_mu);  // one on_progress call at a time, in order
-      d = ++done;
-      if (opt.on_progress) opt.on_progress(d, total);
+  for (int s = 0; s < S; ++s) {
+    // images, semantic maps and lidar as each frame is rendered; the GT once the scene's observations are complete
+    std::vector<SampleRender> frames =
+        render_scene(worlds[size_t(s)], opt, threads, [&](int k, SampleRender& r) { write_sensor_files(opt, s, k, r); });
+    parallel_for(N, threads, [&](int k) { write_gt_file(opt, s, k, frames[size_t(k)]); });
+    for (int k = 0; k < N; ++k) {
+      anns[size_t(s) * N + k] = std::move(frames[size_t(k)].annotations);
+      poses[size_t(s) * N + k] = frames[size_t(k)].ego2world;
+      ++done;
+      if (opt.on_progress) opt.on_progress(done, total);
+      if (done % 20 == 0 || done == total) spdlog::info("synth: {}/{} key frames", done, total);
     }
-    if (d % 20 == 0 || d == total) spdlog::info("synth: {}/{} key frames", d, total);
-  });
+  }
 
   WorldTables tables(opt);
   tables.add_static();
@@ -649,6 +658,34 @@ SynthStats write_world(const SynthOptions& opt) {
 }
 
 }  // namespace
+
+std::vector<SampleRender> render_scene(const World& world, const SynthOptions& opt, int threads,
+                                       const std::function<void(int k, SampleRender& r)>& on_rendered) {
+  const int N = opt.samples_per_scene;
+  std::vector<SampleRender> frames(static_cast<size_t>(N));
+  std::vector<SceneObservations> seen(opt.observed_gt ? size_t(N) : 0);
+  parallel_for(N, threads, [&](int k) {
+    SampleRender& r = frames[size_t(k)];
+    r = render_sample(world, k, opt);
+    if (opt.observed_gt) seen[size_t(k)] = observe(world, kKeyFrameDt * k, r.ego2world, r.cams, r.images, r.lidar);
+    if (on_rendered) on_rendered(k, r);
+  });
+  if (!opt.observed_gt) return frames;
+  SceneObservations all;  // pairwise union: log2(N) rounds of merges
+  for (int step = 1; step < N; step *= 2)
+    parallel_for((N + 2 * step - 1) / (2 * step), threads, [&](int m) {
+      const size_t a = size_t(m) * 2 * step, b = a + size_t(step);
+      if (b < size_t(N)) seen[a].merge(seen[b]), seen[b] = {};
+    });
+  all = std::move(seen[0]);
+  parallel_for(N, threads, [&](int k) {
+    SampleRender& r = frames[size_t(k)];
+    keep_observed(world, kKeyFrameDt * k, r.ego2world, all, r.owner, &r.gt);
+    std::fill(r.gt.mask_camera.begin(), r.gt.mask_camera.end(), uint8_t(0));
+    camera_visibility(r.cams, r.images, &r.gt);
+  });
+  return frames;
+}
 
 SynthStats generate(const SynthOptions& opt) {
   check_options(opt);

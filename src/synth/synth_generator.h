@@ -28,6 +28,10 @@ struct SynthOptions {
   bool lidar_files = false;  ///< write samples/LIDAR_TOP/*.pcd.bin (float32 x 5 per point, lidar frame)
   int lidar_azimuth_steps = 1024;
   bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class and depth of each camera image)
+  /// Occ3D-style GT (the default): an occupied voxel stays occupied only when a camera or the lidar saw its surface
+  /// at some key frame of the scene (synth_occupancy.h, SceneObservations); false: every voxel the primitives fill
+  /// (`--gt complete`, the worlds written before this option).
+  bool observed_gt = true;
   int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
   /// Replace a synthetic world already in `out`. Without it a non-empty `out` is a ConfigError. With it, `out` may
   /// hold only what a world consists of (table folders whose log.json sparseworld synth wrote, samples/, sweeps/,
@@ -56,6 +60,7 @@ struct SampleRender {
   std::vector<CameraImage> images;  ///< cams order
   std::vector<LidarPoint> lidar;
   OccupancyGT gt;
+  std::vector<int32_t> owner;  ///< per voxel, the annotated object that labels it (voxelize()), -1 otherwise
   struct Annotation {
     int object;
     int num_lidar_pts;
@@ -64,7 +69,15 @@ struct SampleRender {
   std::vector<Annotation> annotations;  ///< objects within 60 m seen by the lidar or a camera, in object order
 };
 
+/// Key frame k of `world` with the complete GT (every voxel the primitives fill).
 SampleRender render_sample(const World& world, int k, const SynthOptions& opt);
+
+/// Every key frame of `world` as generate() writes it: render_sample() for each; with opt.observed_gt, the GT then
+/// reduced to what the sensors saw over all key frames (keep_observed()) and mask_camera recomputed on it.
+/// `on_rendered(k, r)` runs on a worker thread after frame k is rendered and before its GT is reduced (it may write
+/// and release the images); `threads` workers (>= 1).
+std::vector<SampleRender> render_scene(const World& world, const SynthOptions& opt, int threads,
+                                       const std::function<void(int k, SampleRender& r)>& on_rendered = {});
 
 /// The world of scene `scene` (deterministic in opt.seed).
 World scene_world(const SynthOptions& opt, int scene);

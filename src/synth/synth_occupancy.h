@@ -1,6 +1,8 @@
-// Occ3D-nuScenes ground truth of the synthetic world (docs/data-eval.md §4): semantics by voxelising the primitives
-// in the key frame's own ego frame, mask_camera by depth tests against the rendered camera depth, mask_lidar by
-// traversing the voxels of every lidar return.
+// Occ3D-nuScenes ground truth of the synthetic world (docs/data-eval.md §4, docs/synth.md "Occupancy GT"):
+// semantics by voxelising the primitives in the key frame's own ego frame, then (the default, `--gt observed`) only
+// the occupied voxels that a camera or the lidar saw at some key frame of the scene, as Occ3D keeps only what its
+// accumulated lidar saw; mask_camera by depth tests against the rendered camera depth, mask_lidar by traversing the
+// voxels of every lidar return.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -27,10 +29,37 @@ struct OccupancyGT {
 /// Labels every voxel: a voxel takes the class of the first primitive (index order: annotated objects first)
 /// occupying its centre (Primitive::occupies; thin primitives: any of 8 sub-samples at +-0.1 m); otherwise the layer k = 2, which
 /// holds the ground plane z = 0, takes the ground class; everything else is free (17).
-OccupancyGT voxelize(const SceneIndex& index, const World& world, const Pose& ego2world);
+/// `owner`, when given, receives per voxel the annotated object (World::objects index) whose primitive labelled it,
+/// -1 for scenery, the ground and free voxels.
+OccupancyGT voxelize(const SceneIndex& index, const World& world, const Pose& ego2world,
+                     std::vector<int32_t>* owner = nullptr);
+
+/// The surfaces the sensors saw over a scene, in 0.1 m cells (packed by observation_cell()): each surface point a
+/// camera pixel hit within 70 m or a lidar beam returned, and the same point 0.2 m further along its ray (just
+/// inside the surface, so that the voxel behind a surface lying on a voxel face counts too). Scenery and ground in
+/// world coordinates; each annotated object in its own frame (x forward, y left, origin at its pose), so that what
+/// was seen of a moving object moves with it. Sorted and unique.
+struct SceneObservations {
+  std::vector<uint64_t> world;
+  std::vector<std::vector<uint64_t>> objects;  ///< indexed like World::objects
+  void merge(const SceneObservations& other);  ///< union
+};
+/// 0.1 m cell of a point (|x|, |y| < 100 km, |z| < 50 km), and its centre.
+uint64_t observation_cell(const Vec3& p);
+Vec3 observation_cell_centre(uint64_t cell);
+
+/// What the cameras (`images`, rendered from `cams` at `ego2world`) and the lidar returns saw at time t.
+SceneObservations observe(const World& world, double t, const Pose& ego2world, const std::vector<Camera>& cams,
+                          const std::vector<CameraImage>& images, const std::vector<LidarPoint>& lidar);
+
+/// Frees every occupied voxel of gt->semantics that no observation falls in: a voxel of object o (`owner`, from
+/// voxelize()) counts o's observations posed at time t, any other voxel the world's. Returns the voxels freed.
+int64_t keep_observed(const World& world, double t, const Pose& ego2world, const SceneObservations& obs,
+                      const std::vector<int32_t>& owner, OccupancyGT* gt);
 
 /// Sets mask_camera from the rendered depth (`images[c].dist`) of `cams[c]`: a free voxel is observed when its
 /// centre is nearer than the surface seen at its pixel, an occupied one when within 0.4 m behind it.
+/// (Sets only; clear gt->mask_camera first to recompute it.)
 void camera_visibility(const std::vector<Camera>& cams, const std::vector<CameraImage>& images, OccupancyGT* gt);
 
 /// Sets mask_lidar: every voxel a ray from the lidar origin to a return passes through, and the return's voxel.

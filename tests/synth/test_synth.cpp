@@ -409,7 +409,7 @@ TEST_F(SynthTiny, NpzMatchesInMemoryGtAndNumpy) {
   std::string path = (*dir_) / ("gts/scene-0001/" + tok + "/labels.npz");
   SynthOptions opt = tiny(dir_->path.string(), 7);
   World w = scene_world(opt, 0);
-  SampleRender r = render_sample(w, 0, opt);
+  SampleRender r = std::move(render_scene(w, opt, 1)[0]);  // the observed GT (the default), as generate() writes it
   std::vector<int64_t> shape = {200, 200, 16};
   EXPECT_EQ(sw::test::read_file(path), npz_bytes({{"semantics", shape, &r.gt.semantics},
                                                   {"mask_lidar", shape, &r.gt.mask_lidar},
@@ -520,6 +520,114 @@ TEST(SynthGt, ContainsExpectedClassesAndPlausibleMasks) {
   EXPECT_LT(double(cam) / n, 0.9);
   EXPECT_GT(double(lid) / n, 0.01);
   EXPECT_LT(double(lid) / n, double(cam) / n);
+}
+
+TEST(SynthGt, ObservationCellsHoldTheirPoints) {
+  for (const Vec3& p : {Vec3(0.01, -0.01, 0.0), Vec3(-1234.56, 987.65, -2.35), Vec3(40.049, -39.951, 5.399)}) {
+    const Vec3 c = observation_cell_centre(observation_cell(p));
+    EXPECT_LE(std::abs(c.x - p.x), 0.05 + 1e-9) << p.x;
+    EXPECT_LE(std::abs(c.y - p.y), 0.05 + 1e-9) << p.y;
+    EXPECT_LE(std::abs(c.z - p.z), 0.05 + 1e-9) << p.z;
+    EXPECT_EQ(observation_cell(c), observation_cell(p));
+    EXPECT_NE(observation_cell(p + Vec3(0.1, 0, 0)), observation_cell(p));
+    EXPECT_NE(observation_cell(p + Vec3(0, -0.1, 0)), observation_cell(p));
+    EXPECT_NE(observation_cell(p + Vec3(0, 0, 0.1)), observation_cell(p));
+  }
+  SceneObservations a, b;
+  a.world = {1, 5, 9};
+  b.world = {2, 5};
+  b.objects = {{}, {7, 3}};
+  a.merge(b);
+  EXPECT_EQ(a.world, (std::vector<uint64_t>{1, 2, 5, 9}));
+  ASSERT_EQ(a.objects.size(), 2u);
+  EXPECT_EQ(a.objects[1], (std::vector<uint64_t>{3, 7}));
+}
+
+// The observed GT (the default; docs/synth.md "Occupancy GT"): the complete GT less what no sensor saw.
+TEST(SynthGt, ObservedGtIsTheCompleteGtWhereTheSensorsSawASurface) {
+  SynthOptions opt = tiny("", 11);
+  opt.width = 176;
+  opt.height = 99;
+  opt.samples_per_scene = 4;
+  opt.lidar_azimuth_steps = 512;
+  World w = scene_world(opt, 0);
+  std::vector<SampleRender> seen = render_scene(w, opt, 2);
+  SynthOptions one = opt;
+  one.samples_per_scene = 1;
+  const SampleRender first_only = std::move(render_scene(w, one, 1)[0]);
+  SynthOptions complete = opt;
+  complete.observed_gt = false;
+  ASSERT_EQ(seen.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    const SampleRender full = render_sample(w, k, opt);
+    const SampleRender& r = seen[size_t(k)];
+    int64_t kept = 0, occupied = 0, interior = 0, interior_kept = 0, hits = 0, hits_kept = 0;
+    for (int i = 0; i < occ::kGridX; ++i)
+      for (int j = 0; j < occ::kGridY; ++j)
+        for (int z = 0; z < occ::kGridZ; ++z) {
+          const size_t idx = occ_index(i, j, z);
+          const uint8_t c = full.gt.semantics[idx], o = r.gt.semantics[idx];
+          ASSERT_TRUE(o == occ::kFree || o == c) << "a voxel the primitives do not fill, or another class";
+          if (c == occ::kFree) continue;
+          ++occupied, kept += o != occ::kFree;
+          bool inner = i > 0 && j > 0 && z > 0 && i + 1 < occ::kGridX && j + 1 < occ::kGridY && z + 1 < occ::kGridZ;
+          for (int a = 0; a < 3 && inner; ++a)
+            for (int sgn : {-1, 1}) {
+              const int di = a == 0 ? sgn : 0, dj = a == 1 ? sgn : 0, dz = a == 2 ? sgn : 0;
+              inner = inner && full.gt.semantics[occ_index(i + di, j + dj, z + dz)] != occ::kFree;
+            }
+          interior += inner, interior_kept += inner && o != occ::kFree;
+        }
+    // what a camera pixel of this frame hit within 30 m, 0.2 m beyond the surface, is in the GT where the
+    // primitive that was hit fills that voxel (up to the 0.1 m cells the observations are kept in)
+    for (size_t c = 0; c < r.cams.size(); ++c) {
+      const Camera& cam = r.cams[c];
+      const CameraImage& img = full.images[c];
+      for (int v = 0; v < cam.height; v += 3)
+        for (int u = 0; u < cam.width; u += 3) {
+          const size_t pix = size_t(v) * cam.width + u;
+          if (!(img.dist[pix] < 30)) continue;
+          const Vec3 d = (cam.sensor2ego.R * Vec3((u + 0.5 - cam.cx) / cam.fx, (v + 0.5 - cam.cy) / cam.fy, 1.0))
+                             .normalized();
+          const Vec3 q = cam.sensor2ego.t + d * (img.dist[pix] + 0.2);
+          const int i = int(std::floor((q.x + 40) / 0.4)), j = int(std::floor((q.y + 40) / 0.4)),
+                    z = int(std::floor((q.z + 1) / 0.4));
+          if (i < 0 || j < 0 || z < 0 || i >= occ::kGridX || j >= occ::kGridY || z >= occ::kGridZ) continue;
+          const size_t idx = occ_index(i, j, z);
+          if (full.gt.semantics[idx] == occ::kFree || full.owner[idx] != img.object[pix]) continue;
+          ++hits, hits_kept += r.gt.semantics[idx] != occ::kFree;
+        }
+    }
+    EXPECT_GT(hits, 500) << "frame " << k;
+    EXPECT_GE(double(hits_kept), 0.95 * double(hits)) << "frame " << k;
+    EXPECT_GT(interior, 1000) << "frame " << k;  // solid cars and tree crowns in the complete GT
+    // (the point 0.2 m inside a surface may fall in an interior voxel where the surface is near a voxel face)
+    EXPECT_LT(double(interior_kept), 0.05 * double(interior)) << "frame " << k;
+    EXPECT_LT(double(kept), 0.8 * double(occupied)) << "frame " << k;
+    EXPECT_GT(double(kept), 0.2 * double(occupied)) << "frame " << k;
+    // the ground under the ego and the road just ahead are seen
+    EXPECT_EQ(r.gt.semantics[occ_index(110, 100, 2)], 11) << "frame " << k;
+    // masks: mask_lidar as in the complete GT, mask_camera recomputed on the observed semantics
+    EXPECT_EQ(r.gt.mask_lidar, full.gt.mask_lidar);
+    OccupancyGT again = r.gt;
+    std::fill(again.mask_camera.begin(), again.mask_camera.end(), uint8_t(0));
+    camera_visibility(r.cams, full.images, &again);
+    EXPECT_EQ(again.mask_camera, r.gt.mask_camera);
+  }
+  // observations accumulate over the scene: frame 0 with four frames' observations keeps all it keeps with its own
+  int64_t own = 0, more = 0;
+  for (size_t idx = 0; idx < first_only.gt.semantics.size(); ++idx) {
+    const bool a = first_only.gt.semantics[idx] != occ::kFree, b = seen[0].gt.semantics[idx] != occ::kFree;
+    ASSERT_TRUE(!a || b) << "voxel " << idx;
+    own += a, more += b;
+  }
+  EXPECT_GT(more, own);
+  // the result does not depend on the number of threads
+  std::vector<SampleRender> again = render_scene(w, opt, 3);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(again[size_t(k)].gt.semantics, seen[size_t(k)].gt.semantics) << k;
+  // with observed_gt off, generate() writes the complete GT of render_sample()
+  std::vector<SampleRender> all = render_scene(w, complete, 2);
+  EXPECT_EQ(all[1].gt.semantics, render_sample(w, 1, complete).gt.semantics);
 }
 
 TEST(SynthWorld, EgoDrivesWithStopsTurnsAndSpeedsUpTo15) {
