@@ -25,13 +25,12 @@ WORK=work_dirs/tiny
 EXTRA=()
 [ -n "${SW_DEMO_EPOCHS:-}" ] && EXTRA+=(--set "train.epochs=${SW_DEMO_EPOCHS}")
 
-stamp="$DATA/.demo_${SCENES}x${SAMPLES}_gt-observed"  # (worlds of the complete GT, before --gt, lack it)
+stamp="$DATA/.demo_${SCENES}x${SAMPLES}"
 if [ ! -f "$stamp" ] || [ ! -d "$DATA/semantic" ]; then  # (worlds written before the semantic maps lack them)
   stage 3 "generating the synthetic world ($SCENES scenes x $SAMPLES key frames) in $DATA" "about 1 min"
   rm -f "$WORK/backbone_seg.pt"  # a new world: its backbone is pretrained again
   # --overwrite replaces an earlier world whole (and refuses a folder holding anything synth did not write)
-  "$BIN" synth --overwrite --out "$DATA" --scenes "$SCENES" --samples-per-scene "$SAMPLES" --image-size 352x198 --seed 1 \
-    --gt observed
+  "$BIN" synth --overwrite --out "$DATA" --scenes "$SCENES" --samples-per-scene "$SAMPLES" --image-size 352x198 --seed 1
   touch "$stamp"
 else
   stage 3 "the synthetic world in $DATA is already there ($SCENES scenes x $SAMPLES key frames)" "nothing to do"

@@ -3,25 +3,28 @@
 #   a larger synthetic world (24 scenes x 40 key frames, 6 held out) -> backbone pretraining on its semantic maps
 #   -> configs/synth_gpu.yaml trained -> learning curves -> evaluation on every held-out sample -> metrics.json.
 # Usage: scripts/gpu_world_model.sh [--deadline SECONDS] [--eval-partial] [--seed S] [--device cuda|cpu|auto]
-#                                    [--set key=value ...]
+#                                    [--gt complete|observed] [--set key=value ...]
 #   --deadline: stop training SECONDS after the start, less two minutes for the evaluation (checkpoint written,
 #               exit 130); the same command later resumes where it stopped (training is resumed exactly, finished
 #               stages are skipped).
 #   --eval-partial: when the deadline stops the training, evaluate its latest checkpoint anyway (metrics of a
 #               schedule cut short; the step it stopped at is in the log and in train_walls.txt).
+#   --gt:       the world's Occ3D GT (`sparseworld synth --gt`, docs/synth.md): complete (default) or observed; an
+#               observed world and its run live in data/synth_gpu_observed and work_dirs/synth_gpu_observed.
 # Environment: SW_BIN (default build-gpu/sparseworld, else build/sparseworld), SW_GPU_DATA (data/synth_gpu),
 #   SW_GPU_WORK (work_dirs/synth_gpu), OUT (also copy the results there).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$ROOT"
 T0=$(date +%s)
-DEADLINE=0; DEVICE=auto; SETS=(); PARTIAL=0
+DEADLINE=0; DEVICE=auto; SETS=(); PARTIAL=0; GT=complete
 while [ $# -gt 0 ]; do
   case "$1" in
     --deadline) DEADLINE="$2"; shift ;;
     --eval-partial) PARTIAL=1 ;;
     --seed) SETS+=(--set "seed=$2"); shift ;;
     --device) DEVICE="$2"; shift ;;
+    --gt) GT="$2"; shift ;;
     --set) SETS+=(--set "$2"); shift ;;
     *) echo "gpu_world_model.sh: unknown argument $1" >&2; exit 2 ;;
   esac
@@ -30,17 +33,24 @@ done
 BIN="${SW_BIN:-}"
 if [ -z "$BIN" ]; then BIN="$ROOT/build-gpu/sparseworld"; [ -x "$BIN" ] || BIN="$ROOT/build/sparseworld"; fi
 [ -x "$BIN" ] || { echo "gpu_world_model.sh: $BIN not built (scripts/build_gpu.sh or scripts/build.sh)" >&2; exit 2; }
-DATA="${SW_GPU_DATA:-data/synth_gpu}"
-WORK="${SW_GPU_WORK:-work_dirs/synth_gpu}"
+case "$GT" in
+  complete) SUFFIX="" ;;
+  observed) SUFFIX="_observed" ;;
+  *) echo "gpu_world_model.sh: --gt must be complete or observed, got $GT" >&2; exit 2 ;;
+esac
+DATA="${SW_GPU_DATA:-data/synth_gpu$SUFFIX}"
+WORK="${SW_GPU_WORK:-work_dirs/synth_gpu$SUFFIX}"
 CONFIG=configs/synth_gpu.yaml
 left() { echo $(( DEADLINE - ($(date +%s) - T0) )); }
 say() { echo "gpu_world_model: $* ($(( $(date +%s) - T0 )) s)"; }
 
-stamp="$DATA/.demo_gpu_24x40_seed5_gt-observed"  # (a .demo_* name: synth --overwrite may replace it)
+stamp="$DATA/.demo_gpu_24x40_seed5_gt-$GT"  # (a .demo_* name: synth --overwrite may replace it)
+if [ "$GT" = complete ] && [ -f "$DATA/.world_24x40_seed5" ]; then  # the same world under its earlier stamp
+  mv "$DATA/.world_24x40_seed5" "$stamp"
+fi
 if [ ! -f "$stamp" ]; then
-  say "generating the synthetic world (24 scenes x 40 key frames, 6 held out) in $DATA"
-  rm -f "$DATA/.world_24x40_seed5"  # the stamp of the complete-GT worlds written before --gt
-  "$BIN" synth --overwrite --out "$DATA" --scenes 24 --samples-per-scene 40 --image-size 352x198 --seed 5 --gt observed
+  say "generating the synthetic world (24 scenes x 40 key frames, 6 held out, $GT GT) in $DATA"
+  "$BIN" synth --overwrite --out "$DATA" --scenes 24 --samples-per-scene 40 --image-size 352x198 --seed 5 --gt "$GT"
   touch "$stamp"
   if [ -d "$WORK" ]; then  # its checkpoints and backbone belong to the world just replaced
     old="$WORK.$(date +%Y%m%d-%H%M%S)"

@@ -15,7 +15,7 @@ sw::cli::Register register_synth{
      [](CLI::App& app) -> std::function<int()> {
        auto opt = std::make_shared<sw::synth::SynthOptions>();
        auto size = std::make_shared<std::string>("352x198");
-       auto gt = std::make_shared<std::string>("observed");
+       auto gt = std::make_shared<std::string>("complete");
        app.add_option("--out", opt->out,
                       "output folder (v1.0-synth/, samples/, gts/): absent or empty, unless --overwrite")
            ->capture_default_str();
@@ -35,9 +35,9 @@ sw::cli::Register register_synth{
                     "do not write semantic/samples/CAM_*/*.npz (the per-pixel classes and depths pretrain-backbone "
                     "learns from)");
        app.add_option("--gt", *gt,
-                      "Occ3D semantics: 'observed' keeps the occupied voxels a camera or the lidar saw at some key "
-                      "frame of the scene (like Occ3D's accumulated lidar), 'complete' every voxel the objects fill")
-           ->check(CLI::IsMember({"observed", "complete"}))
+                      "Occ3D semantics: 'complete' every voxel the objects fill, 'observed' only the occupied voxels a "
+                      "camera or the lidar saw at some key frame of the scene (like Occ3D's accumulated lidar)")
+           ->check(CLI::IsMember({"complete", "observed"}))
            ->capture_default_str();
        app.add_flag("--lidar", opt->lidar_files, "also write samples/LIDAR_TOP/*.pcd.bin (float32 x 5, lidar frame)");
        app.add_flag("--overwrite", opt->overwrite,

@@ -28,10 +28,10 @@ struct SynthOptions {
   bool lidar_files = false;  ///< write samples/LIDAR_TOP/*.pcd.bin (float32 x 5 per point, lidar frame)
   int lidar_azimuth_steps = 1024;
   bool semantic_maps = true;  ///< write semantic/samples/CAM_*/*.npz (per-pixel class and depth of each camera image)
-  /// Occ3D-style GT (the default): an occupied voxel stays occupied only when a camera or the lidar saw its surface
-  /// at some key frame of the scene (synth_occupancy.h, SceneObservations); false: every voxel the primitives fill
-  /// (`--gt complete`, the worlds written before this option).
-  bool observed_gt = true;
+  /// `--gt observed`: an occupied voxel stays occupied only when a camera or the lidar saw its surface at some key
+  /// frame of the scene (synth_occupancy.h, SceneObservations), as in Occ3D; false (the default, `--gt complete`):
+  /// every voxel the primitives fill.
+  bool observed_gt = false;
   int val_scenes = -1;  ///< last scenes listed in splits/val.txt (the others in train.txt); -1 = ceil(scenes / 4) (0 for one scene)
   /// Replace a synthetic world already in `out`. Without it a non-empty `out` is a ConfigError. With it, `out` may
   /// hold only what a world consists of (table folders whose log.json sparseworld synth wrote, samples/, sweeps/,

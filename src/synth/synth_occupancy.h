@@ -1,6 +1,6 @@
 // Occ3D-nuScenes ground truth of the synthetic world (docs/data-eval.md §4, docs/synth.md "Occupancy GT"):
-// semantics by voxelising the primitives in the key frame's own ego frame, then (the default, `--gt observed`) only
-// the occupied voxels that a camera or the lidar saw at some key frame of the scene, as Occ3D keeps only what its
+// semantics by voxelising the primitives in the key frame's own ego frame, with `--gt observed` then only the
+// occupied voxels that a camera or the lidar saw at some key frame of the scene, as Occ3D keeps only what its
 // accumulated lidar saw; mask_camera by depth tests against the rendered camera depth, mask_lidar by traversing the
 // voxels of every lidar return.
 #pragma once

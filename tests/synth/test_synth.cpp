@@ -409,7 +409,7 @@ TEST_F(SynthTiny, NpzMatchesInMemoryGtAndNumpy) {
   std::string path = (*dir_) / ("gts/scene-0001/" + tok + "/labels.npz");
   SynthOptions opt = tiny(dir_->path.string(), 7);
   World w = scene_world(opt, 0);
-  SampleRender r = std::move(render_scene(w, opt, 1)[0]);  // the observed GT (the default), as generate() writes it
+  SampleRender r = std::move(render_scene(w, opt, 1)[0]);  // as generate() writes it (the complete GT)
   std::vector<int64_t> shape = {200, 200, 16};
   EXPECT_EQ(sw::test::read_file(path), npz_bytes({{"semantics", shape, &r.gt.semantics},
                                                   {"mask_lidar", shape, &r.gt.mask_lidar},
@@ -543,9 +543,10 @@ TEST(SynthGt, ObservationCellsHoldTheirPoints) {
   EXPECT_EQ(a.objects[1], (std::vector<uint64_t>{3, 7}));
 }
 
-// The observed GT (the default; docs/synth.md "Occupancy GT"): the complete GT less what no sensor saw.
+// The observed GT (`--gt observed`; docs/synth.md "Occ3D GT"): the complete GT less what no sensor saw.
 TEST(SynthGt, ObservedGtIsTheCompleteGtWhereTheSensorsSawASurface) {
   SynthOptions opt = tiny("", 11);
+  opt.observed_gt = true;
   opt.width = 176;
   opt.height = 99;
   opt.samples_per_scene = 4;
@@ -625,7 +626,7 @@ TEST(SynthGt, ObservedGtIsTheCompleteGtWhereTheSensorsSawASurface) {
   // the result does not depend on the number of threads
   std::vector<SampleRender> again = render_scene(w, opt, 3);
   for (int k = 0; k < 4; ++k) EXPECT_EQ(again[size_t(k)].gt.semantics, seen[size_t(k)].gt.semantics) << k;
-  // with observed_gt off, generate() writes the complete GT of render_sample()
+  // with observed_gt off (the default), generate() writes the complete GT of render_sample()
   std::vector<SampleRender> all = render_scene(w, complete, 2);
   EXPECT_EQ(all[1].gt.semantics, render_sample(w, 1, complete).gt.semantics);
 }
