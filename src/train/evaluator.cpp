@@ -135,6 +135,7 @@ class EvalRun {
   ForecastOccEvaluator ev_, copy_baseline_;
   std::map<int64_t, ScoreDiagnostics> score_diag_;  // per horizon (eval/score_diagnostics.h)
   std::map<int64_t, int64_t> pred_occupied_;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
+  std::map<int64_t, torch::Tensor> pred_layers_, gt_layers_;  // per horizon, (Z,) occupied voxels per height layer
   std::map<std::string, torch::Tensor> plan_preds_;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego_;    // current ego frame (trajectories.json, for visualize)
   std::optional<PlanEvalReport> plan_;
@@ -205,6 +206,10 @@ void EvalRun::add_sample(int64_t i) {
     ev_.add(h, gt, pred[h], {}, s.token);
     copy_baseline_.add(h, gt, pred[0], {}, s.token);
     pred_occupied_[h] += (pred[h] != occ::kNumLabels - 1).sum().item<int64_t>();
+    const auto p_layers = (pred[h] != occ::kNumLabels - 1).sum(std::vector<int64_t>{0, 1}).to(torch::kLong);
+    const auto g_layers = (gt.cpu() != occ::kNumLabels - 1).sum(std::vector<int64_t>{0, 1}).to(torch::kLong);
+    pred_layers_[h] = pred_layers_.count(h) ? pred_layers_[h] + p_layers : p_layers;
+    gt_layers_[h] = gt_layers_.count(h) ? gt_layers_[h] + g_layers : g_layers;
   }
   if (opts_.save_predictions && !opts_.out_dir.empty()) save_grids(pred, s.token);
   plan_preds_[s.token] = torch::cumsum(out.traj[0].cpu(), 0);
@@ -285,6 +290,13 @@ EvalSummary EvalRun::summary() const {
     const auto gt_counts = ev_.at(h).gt_counts();
     sum.scalars["occupied_voxels/gt/" + key] =
         static_cast<double>(std::accumulate(gt_counts.begin(), gt_counts.end() - 1, int64_t(0))) / n;
+    // the same per height layer of the grid (z index, bottom first): where the occupancy is, not only how much
+    if (pred_layers_.count(h))
+      for (int64_t z = 0; z < pred_layers_.at(h).size(0); ++z) {
+        const std::string layer = fmt::format("/z{:02d}", z);
+        sum.scalars["occupied_voxels/pred/" + key + layer] = static_cast<double>(pred_layers_.at(h)[z].item<int64_t>()) / n;
+        sum.scalars["occupied_voxels/gt/" + key + layer] = static_cast<double>(gt_layers_.at(h)[z].item<int64_t>()) / n;
+      }
   }
   add_point_class_scalars(sum);
   for (const auto& [h, d] : score_diag_)
@@ -372,6 +384,12 @@ void EvalRun::log_summary(const EvalSummary& summary) const {
                            100 * sc("baseline_copy/miou/" + key), 100 * sc("baseline_most_frequent/miou/" + key));
   }
   spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
+  std::string layer_line;
+  for (int z = 0; summary.scalars.count(fmt::format("occupied_voxels/gt/0s/z{:02d}", z)); ++z)
+    layer_line += fmt::format("{}{:.0f}/{:.0f}", z ? ", " : "", sc(fmt::format("occupied_voxels/pred/0s/z{:02d}", z)),
+                              sc(fmt::format("occupied_voxels/gt/0s/z{:02d}", z)));
+  if (!layer_line.empty())
+    spdlog::info("eval: occupied voxels per sample by height layer (bottom first), 0 s predicted/GT: {}", layer_line);
   if (!vs_line.empty())
     spdlog::info("eval: forecast mIoU (%), model / copy current frame / most frequent class: {}", vs_line);
   const auto blank_msg = fmt::format(

@@ -537,6 +537,17 @@ TEST(Trainer, WritesLogsAndEvaluates) {
   EXPECT_GT(s.scalars.at("occupied_voxels/gt/0s"), 0.0);
   EXPECT_GE(s.scalars.at("occupied_voxels/pred/1s"), 0.0);
   EXPECT_LE(s.scalars.at("occupied_voxels/pred/1s"), grid);
+  // per height layer: 16 layers that add up to the totals; the synthetic ground plane z = 0 fills layer 2
+  for (const char* who : {"pred", "gt"})
+    for (const char* h : {"0s", "1s"}) {
+      const std::string base = std::string("occupied_voxels/") + who + "/" + h;
+      double layers = 0;
+      for (int z = 0; z < 16; ++z) layers += s.scalars.at(base + "/z" + (z < 10 ? "0" : "") + std::to_string(z));
+      EXPECT_NEAR(layers, s.scalars.at(base), 1e-9 * grid) << base;
+      EXPECT_EQ(s.scalars.count(base + "/z16"), 0u);
+    }
+  EXPECT_GT(s.scalars.at("occupied_voxels/gt/0s/z02"), 0.3 * s.scalars.at("occupied_voxels/gt/0s"));
+  EXPECT_LT(s.scalars.at("occupied_voxels/gt/0s/z00"), 0.01 * s.scalars.at("occupied_voxels/gt/0s"));
 }
 
 // A randomly initialised tiny model (seed 3) evaluated on the first `samples` samples of the test dataset.
