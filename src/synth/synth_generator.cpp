@@ -671,13 +671,13 @@ std::vector<SampleRender> render_scene(const World& world, const SynthOptions& o
     if (on_rendered) on_rendered(k, r);
   });
   if (!opt.observed_gt) return frames;
-  SceneObservations all;  // pairwise union: log2(N) rounds of merges
+  // pairwise union into seen[0]: log2(N) rounds of merges
   for (int step = 1; step < N; step *= 2)
     parallel_for((N + 2 * step - 1) / (2 * step), threads, [&](int m) {
       const size_t a = size_t(m) * 2 * step, b = a + size_t(step);
       if (b < size_t(N)) seen[a].merge(seen[b]), seen[b] = {};
     });
-  all = std::move(seen[0]);
+  const SceneObservations& all = seen[0];
   parallel_for(N, threads, [&](int k) {
     SampleRender& r = frames[size_t(k)];
     keep_observed(world, kKeyFrameDt * k, r.ego2world, all, r.owner, &r.gt);

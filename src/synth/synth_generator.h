@@ -37,8 +37,9 @@ struct SynthOptions {
   /// hold only what a world consists of (table folders whose log.json sparseworld synth wrote, samples/, sweeps/,
   /// gts/, semantic/, splits/, .demo_* files): anything else is a ConfigError and nothing is changed.
   bool overwrite = false;
-  /// Called after each key frame is written with (key frames written, total), one call at a time, in order, from
-  /// a worker thread. An exception it throws stops the run and propagates from generate(); `out` stays as it was.
+  /// Called after each key frame is written with (key frames written, total), in order, on the calling thread (a
+  /// scene's key frames once its GT files are written). An exception it throws stops the run and propagates from
+  /// generate(); `out` stays as it was.
   std::function<void(int done, int total)> on_progress;
 };
 
