@@ -82,6 +82,7 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
 std::string eval_metric_unit(const std::string& key) {
   auto starts = [&](const char* p) { return key.rfind(p, 0) == 0; };
   if (starts("plan/l2_")) return "m";
+  if (starts("diagnostics/decoder/") && key.size() > 7 && key.compare(key.size() - 7, 7, "/z_mean") == 0) return "m";
   if (starts("occupied_voxels/")) return "voxels per sample";
   if (key == "diagnostics/point_class/classes_present") return "count";
   if (key == "diagnostics/blank_cameras/score_change") return "probability";
@@ -102,6 +103,8 @@ void check_model_eval_config(const Config& cfg) {
 
 namespace {
 
+constexpr double kAboveGround = 0.2;  // m: above the layer z in [-0.2, 0.2] that holds a ground plane at z = 0
+
 /// One evaluation of a model on a split: the set-up, the per-sample accumulation, the scores, the report files
 /// and the log lines, as parts of evaluate_model().
 class EvalRun {
@@ -117,6 +120,7 @@ class EvalRun {
 
  private:
   void add_point_classes(const torch::Tensor& logits, const torch::Tensor& points, const torch::Tensor& occ0);
+  void add_decoder_heights(const SparseWorldOutput& out);
   void blank_camera_check(const SparseWorldInputs& in, const torch::Tensor& cur_logits, const torch::Tensor& pred0);
   void save_grids(const std::map<int64_t, torch::Tensor>& pred, const std::string& token) const;
   void add_point_class_scalars(EvalSummary& sum) const;
@@ -136,6 +140,11 @@ class EvalRun {
   std::map<int64_t, ScoreDiagnostics> score_diag_;  // per horizon (eval/score_diagnostics.h)
   std::map<int64_t, int64_t> pred_occupied_;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
   std::map<int64_t, torch::Tensor> pred_layers_, gt_layers_;  // per horizon, (Z,) occupied voxels per height layer
+  struct StageHeights {
+    double z_sum = 0;
+    int64_t above = 0, points = 0;
+  };
+  std::vector<StageHeights> stage_heights_;  // the current queries' points: P_0, then every decoder layer
   std::map<std::string, torch::Tensor> plan_preds_;  // current LiDAR frame (planning metrics)
   std::map<std::string, torch::Tensor> plan_ego_;    // current ego frame (trajectories.json, for visualize)
   std::optional<PlanEvalReport> plan_;
@@ -193,6 +202,7 @@ void EvalRun::add_sample(int64_t i) {
   pred[0] = voxelize_occupancy(cur_logits, cur_points, vox_).cpu();
   if (score_diag_.count(0)) score_diag_.at(0).add(cur_logits, cur_points, s.occ[0]);
   add_point_classes(cur_logits, cur_points, s.occ[0]);
+  add_decoder_heights(out);
   if (i == 0) blank_camera_check(in, cur_logits, pred[0]);
   const auto& horizons = cfg_.eval.horizons;
   for (int64_t k = 1; k <= F_; ++k) {
@@ -229,6 +239,21 @@ void EvalRun::add_point_classes(const torch::Tensor& logits, const torch::Tensor
   for (int64_t c = 0; c < occ::kNumLabels - 1; ++c) {
     point_targets_[c] += t[c].item<int64_t>();
     point_hits_[c] += h[c].item<int64_t>();
+  }
+}
+
+void EvalRun::add_decoder_heights(const SparseWorldOutput& out) {
+  // how high the current queries' points are at each stage of the decoder: where a model that fills only the
+  // ground brings its points down (docs/evaluation.md, "Baselines and diagnostics")
+  std::vector<torch::Tensor> stages = {out.init_points[0]};
+  for (const auto& p : out.layer_points) stages.push_back(p[0]);
+  if (stage_heights_.empty()) stage_heights_.resize(stages.size());
+  for (size_t k = 0; k < stages.size(); ++k) {
+    const auto pts = stages[k].index_select(0, current_rows_).reshape({-1, 3}).to(torch::kDouble);
+    const auto z = denormalise_points(pts, cfg_.model.pc_range).select(1, 2);
+    stage_heights_[k].z_sum += z.sum().item<double>();
+    stage_heights_[k].above += (z > kAboveGround).sum().item<int64_t>();
+    stage_heights_[k].points += z.numel();
   }
 }
 
@@ -299,6 +324,13 @@ EvalSummary EvalRun::summary() const {
       }
   }
   add_point_class_scalars(sum);
+  for (size_t k = 0; k < stage_heights_.size(); ++k) {
+    const StageHeights& st = stage_heights_[k];
+    const std::string p = "diagnostics/decoder/" + (k == 0 ? std::string("init") : "layer" + std::to_string(k - 1));
+    const double n_pts = static_cast<double>(std::max<int64_t>(st.points, 1));
+    sum.scalars[p + "/z_mean"] = st.z_sum / n_pts;
+    sum.scalars[p + "/above_ground"] = static_cast<double>(st.above) / n_pts;
+  }
   for (const auto& [h, d] : score_diag_)
     for (const auto& [k, v] : d.scalars("diagnostics/scores/" + horizon_key(h) + "/")) sum.scalars[k] = v;
   sum.scalars["diagnostics/blank_cameras/score_change"] = image_score_change_;
@@ -390,6 +422,17 @@ void EvalRun::log_summary(const EvalSummary& summary) const {
                               sc(fmt::format("occupied_voxels/gt/0s/z{:02d}", z)));
   if (!layer_line.empty())
     spdlog::info("eval: occupied voxels per sample by height layer (bottom first), 0 s predicted/GT: {}", layer_line);
+  std::string stage_line;
+  for (const auto& [k, v] : summary.scalars) {
+    const std::string pre = "diagnostics/decoder/", suf = "/z_mean";
+    if (k.rfind(pre, 0) != 0 || k.size() < suf.size() || k.compare(k.size() - suf.size(), suf.size(), suf) != 0) continue;
+    const std::string stage = k.substr(pre.size(), k.size() - pre.size() - suf.size());
+    stage_line += fmt::format("{}{} {:.2f} m / {:.0f} %", stage_line.empty() ? "" : ", ", stage, v,
+                              100 * sc(pre + stage + "/above_ground"));
+  }
+  if (!stage_line.empty())
+    spdlog::info("eval: current-frame points by decoder stage, mean height / share above {} m: {}", kAboveGround,
+                 stage_line);
   if (!vs_line.empty())
     spdlog::info("eval: forecast mIoU (%), model / copy current frame / most frequent class: {}", vs_line);
   const auto blank_msg = fmt::format(

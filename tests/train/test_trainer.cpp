@@ -583,6 +583,38 @@ TEST(Trainer, EvalBlankCameraDiagnosticSeesWhetherImagesMatter) {
   EXPECT_LE(live.scalars.at("diagnostics/blank_cameras/voxel_change"), 1.0);
 }
 
+// The decoder-stage heights of `eval`: P_0 and every layer's current-frame points. With the last layer's offsets made
+// a constant +2 m in z (regression weights 0, z biases 2 / reg_scale), that layer's points are its input centroids
+// lifted by 2 m: its mean height is the previous stage's plus 2 m, and the earlier stages do not change.
+TEST(Trainer, EvalDecoderStageHeightsFollowTheLayersOffsets) {
+  RandomTinyEval e(1);
+  auto& m = e.model;
+  const auto live = e.run();
+  const int64_t L = e.cfg.model.num_layers;
+  ASSERT_GE(L, 2);
+  auto stage = [](int64_t l) { return std::string("diagnostics/decoder/") + (l < 0 ? "init" : "layer" + std::to_string(l)); };
+  for (int64_t l = -1; l < L; ++l) {
+    ASSERT_EQ(live.scalars.count(stage(l) + "/z_mean"), 1u) << stage(l);
+    EXPECT_GE(live.scalars.at(stage(l) + "/above_ground"), 0.0);
+    EXPECT_LE(live.scalars.at(stage(l) + "/above_ground"), 1.0);
+  }
+  EXPECT_EQ(live.scalars.count(stage(L) + "/z_mean"), 0u);
+  EXPECT_EQ(eval_metric_unit(stage(0) + "/z_mean"), "m");
+  EXPECT_EQ(eval_metric_unit(stage(0) + "/above_ground"), "percent");
+  {
+    torch::NoGradGuard ng;
+    auto& head = m->decoder_layers[L - 1]->as<DecoderLayer>()->reg_branch;
+    auto* last = (*head)[4]->as<torch::nn::Linear>();
+    last->weight.zero_();
+    last->bias.zero_();
+    for (int64_t j = 2; j < last->bias.size(0); j += 3) last->bias[j] = 2.0 / e.cfg.model.reg_scale;
+  }
+  const auto lifted = e.run();
+  for (int64_t l = -1; l < L - 1; ++l)
+    EXPECT_NEAR(lifted.scalars.at(stage(l) + "/z_mean"), live.scalars.at(stage(l) + "/z_mean"), 1e-9) << stage(l);
+  EXPECT_NEAR(lifted.scalars.at(stage(L - 1) + "/z_mean"), lifted.scalars.at(stage(L - 2) + "/z_mean") + 2.0, 1e-4);
+}
+
 // The threshold-free class diagnostic of `eval`: with the last decoder layer's class logits made constant (weights 0,
 // bias favouring one class), every point predicts that class, so the accuracy is that class's share of the nearest-GT
 // targets and the mean recall is exactly 1 / (classes present).
