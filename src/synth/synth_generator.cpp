@@ -411,7 +411,7 @@ const std::vector<std::string>& channels() {
 }
 
 /// The sensor files of key frame k of scene s: the camera JPEGs, the semantic maps, the LiDAR sweep; then releases
-/// the pixels that the GT does not need (rgb, depth_dm, cls).
+/// the pixels that the observed GT does not need (rgb, depth_dm, cls).
 void write_sensor_files(const SynthOptions& opt, int s, int k, SampleRender& r) {
   const int64_t ts = key_frame_timestamp(s, k);
   const fs::path out(opt.out);
@@ -630,10 +630,18 @@ SynthStats write_world(const SynthOptions& opt) {
   int done = 0;
   const int total = S * N;
   for (int s = 0; s < S; ++s) {
-    // images, semantic maps and lidar as each frame is rendered; the GT once the scene's observations are complete
-    std::vector<SampleRender> frames =
-        render_scene(worlds[size_t(s)], opt, threads, [&](int k, SampleRender& r) { write_sensor_files(opt, s, k, r); });
-    parallel_for(N, threads, [&](int k) { write_gt_file(opt, s, k, frames[size_t(k)]); });
+    // images, semantic maps and lidar as each frame is rendered; the complete GT at once too (and the frame
+    // released but for its pose and annotations), the observed GT once the scene's observations are complete
+    std::vector<SampleRender> frames = render_scene(worlds[size_t(s)], opt, threads, [&](int k, SampleRender& r) {
+      write_sensor_files(opt, s, k, r);
+      if (opt.observed_gt) return;
+      write_gt_file(opt, s, k, r);
+      SampleRender kept;
+      kept.ego2world = r.ego2world;
+      kept.annotations = std::move(r.annotations);
+      r = std::move(kept);
+    });
+    if (opt.observed_gt) parallel_for(N, threads, [&](int k) { write_gt_file(opt, s, k, frames[size_t(k)]); });
     for (int k = 0; k < N; ++k) {
       anns[size_t(s) * N + k] = std::move(frames[size_t(k)].annotations);
       poses[size_t(s) * N + k] = frames[size_t(k)].ego2world;

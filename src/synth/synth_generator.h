@@ -75,8 +75,9 @@ SampleRender render_sample(const World& world, int k, const SynthOptions& opt);
 
 /// Every key frame of `world` as generate() writes it: render_sample() for each; with opt.observed_gt, the GT then
 /// reduced to what the sensors saw over all key frames (keep_observed()) and mask_camera recomputed on it.
-/// `on_rendered(k, r)` runs on a worker thread after frame k is rendered and before its GT is reduced (it may write
-/// and release the images); `threads` workers (>= 1).
+/// `on_rendered(k, r)` runs on a worker thread after frame k is rendered and before its GT is reduced: it may write
+/// the frame's files and release what the rest does not read (with opt.observed_gt that is all but ego2world, cams,
+/// the images' `dist`, gt and owner; without it, everything); `threads` workers (>= 1).
 std::vector<SampleRender> render_scene(const World& world, const SynthOptions& opt, int threads,
                                        const std::function<void(int k, SampleRender& r)>& on_rendered = {});
 

@@ -134,7 +134,7 @@ SceneObservations observe(const World& world, double t, const Pose& ego2world, c
   return obs;
 }
 
-int64_t keep_observed(const World& world, double t, const Pose& ego2world, const SceneObservations& obs,
+void keep_observed(const World& world, double t, const Pose& ego2world, const SceneObservations& obs,
                       const std::vector<int32_t>& owner, OccupancyGT* gt) {
   const size_t n = gt->semantics.size();
   SW_CHECK(owner.size() == n, "keep_observed: ", owner.size(), " owners for ", n, " voxels");
@@ -165,13 +165,8 @@ int64_t keep_observed(const World& world, double t, const Pose& ego2world, const
       mark({pose.x + c * l.x - s * l.y, pose.y + s * l.x + c * l.y, l.z}, int32_t(o));
     }
   }
-  int64_t freed = 0;
   for (size_t idx = 0; idx < n; ++idx)
-    if (gt->semantics[idx] != occ::kFree && !seen[idx]) {
-      gt->semantics[idx] = uint8_t(occ::kFree);
-      ++freed;
-    }
-  return freed;
+    if (!seen[idx]) gt->semantics[idx] = uint8_t(occ::kFree);
 }
 
 void camera_visibility(const std::vector<Camera>& cams, const std::vector<CameraImage>& images, OccupancyGT* gt) {

@@ -53,8 +53,8 @@ SceneObservations observe(const World& world, double t, const Pose& ego2world, c
                           const std::vector<CameraImage>& images, const std::vector<LidarPoint>& lidar);
 
 /// Frees every occupied voxel of gt->semantics that no observation falls in: a voxel of object o (`owner`, from
-/// voxelize()) counts o's observations posed at time t, any other voxel the world's. Returns the voxels freed.
-int64_t keep_observed(const World& world, double t, const Pose& ego2world, const SceneObservations& obs,
+/// voxelize()) counts o's observations posed at time t, any other voxel the world's.
+void keep_observed(const World& world, double t, const Pose& ego2world, const SceneObservations& obs,
                       const std::vector<int32_t>& owner, OccupancyGT* gt);
 
 /// Sets mask_camera from the rendered depth (`images[c].dist`) of `cams[c]`: a free voxel is observed when its

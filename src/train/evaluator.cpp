@@ -81,8 +81,11 @@ void log_score_diagnostics(const std::map<int64_t, ScoreDiagnostics>& diag) {
 
 std::string eval_metric_unit(const std::string& key) {
   auto starts = [&](const char* p) { return key.rfind(p, 0) == 0; };
+  auto ends = [&](const std::string& s) {
+    return key.size() >= s.size() && key.compare(key.size() - s.size(), s.size(), s) == 0;
+  };
   if (starts("plan/l2_")) return "m";
-  if (starts("diagnostics/decoder/") && key.size() > 7 && key.compare(key.size() - 7, 7, "/z_mean") == 0) return "m";
+  if (starts("diagnostics/decoder/") && ends("/z_mean")) return "m";
   if (starts("occupied_voxels/")) return "voxels per sample";
   if (key == "diagnostics/point_class/classes_present") return "count";
   if (key == "diagnostics/blank_cameras/score_change") return "probability";
@@ -104,6 +107,13 @@ void check_model_eval_config(const Config& cfg) {
 namespace {
 
 constexpr double kAboveGround = 0.2;  // m: above the layer z in [-0.2, 0.2] that holds a ground plane at z = 0
+
+/// "/z07": the suffix of a height layer's occupied_voxels key
+std::string layer_suffix(int64_t z) { return fmt::format("/z{:02d}", z); }
+/// "diagnostics/decoder/init" for P_0 (stage 0), ".../layer<l>" for decoder layer l (stage l + 1)
+std::string decoder_stage_key(size_t stage) {
+  return "diagnostics/decoder/" + (stage == 0 ? std::string("init") : "layer" + std::to_string(stage - 1));
+}
 
 /// One evaluation of a model on a split: the set-up, the per-sample accumulation, the scores, the report files
 /// and the log lines, as parts of evaluate_model().
@@ -138,8 +148,8 @@ class EvalRun {
   VoxelizeOptions vox_;
   ForecastOccEvaluator ev_, copy_baseline_;
   std::map<int64_t, ScoreDiagnostics> score_diag_;  // per horizon (eval/score_diagnostics.h)
-  std::map<int64_t, int64_t> pred_occupied_;  // per horizon, summed over samples (a diagnostic: "predicts nothing")
-  std::map<int64_t, torch::Tensor> pred_layers_, gt_layers_;  // per horizon, (Z,) occupied voxels per height layer
+  // per horizon, (Z,) occupied voxels per height layer summed over samples (their sum: a diagnostic, "predicts nothing")
+  std::map<int64_t, torch::Tensor> pred_layers_, gt_layers_;
   struct StageHeights {
     double z_sum = 0;
     int64_t above = 0, points = 0;
@@ -215,7 +225,6 @@ void EvalRun::add_sample(int64_t i) {
     auto gt = s.occ[h];
     ev_.add(h, gt, pred[h], {}, s.token);
     copy_baseline_.add(h, gt, pred[0], {}, s.token);
-    pred_occupied_[h] += (pred[h] != occ::kNumLabels - 1).sum().item<int64_t>();
     const auto p_layers = (pred[h] != occ::kNumLabels - 1).sum(std::vector<int64_t>{0, 1}).to(torch::kLong);
     const auto g_layers = (gt.cpu() != occ::kNumLabels - 1).sum(std::vector<int64_t>{0, 1}).to(torch::kLong);
     pred_layers_[h] = pred_layers_.count(h) ? pred_layers_[h] + p_layers : p_layers;
@@ -311,22 +320,22 @@ EvalSummary EvalRun::summary() const {
     sum.scalars["baseline_most_frequent/miou/" + key] = most_frequent.miou();
     sum.scalars["baseline_most_frequent/iou/" + key] = most_frequent.geometric_iou();
     // mean occupied voxels per sample, predicted and GT
-    sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_occupied_.at(h)) / n;
+    sum.scalars["occupied_voxels/pred/" + key] = static_cast<double>(pred_layers_.at(h).sum().item<int64_t>()) / n;
     const auto gt_counts = ev_.at(h).gt_counts();
     sum.scalars["occupied_voxels/gt/" + key] =
         static_cast<double>(std::accumulate(gt_counts.begin(), gt_counts.end() - 1, int64_t(0))) / n;
     // the same per height layer of the grid (z index, bottom first): where the occupancy is, not only how much
-    if (pred_layers_.count(h))
-      for (int64_t z = 0; z < pred_layers_.at(h).size(0); ++z) {
-        const std::string layer = fmt::format("/z{:02d}", z);
-        sum.scalars["occupied_voxels/pred/" + key + layer] = static_cast<double>(pred_layers_.at(h)[z].item<int64_t>()) / n;
-        sum.scalars["occupied_voxels/gt/" + key + layer] = static_cast<double>(gt_layers_.at(h)[z].item<int64_t>()) / n;
-      }
+    for (int64_t z = 0; z < pred_layers_.at(h).size(0); ++z) {
+      sum.scalars["occupied_voxels/pred/" + key + layer_suffix(z)] =
+          static_cast<double>(pred_layers_.at(h)[z].item<int64_t>()) / n;
+      sum.scalars["occupied_voxels/gt/" + key + layer_suffix(z)] =
+          static_cast<double>(gt_layers_.at(h)[z].item<int64_t>()) / n;
+    }
   }
   add_point_class_scalars(sum);
   for (size_t k = 0; k < stage_heights_.size(); ++k) {
     const StageHeights& st = stage_heights_[k];
-    const std::string p = "diagnostics/decoder/" + (k == 0 ? std::string("init") : "layer" + std::to_string(k - 1));
+    const std::string p = decoder_stage_key(k);
     const double n_pts = static_cast<double>(std::max<int64_t>(st.points, 1));
     sum.scalars[p + "/z_mean"] = st.z_sum / n_pts;
     sum.scalars[p + "/above_ground"] = static_cast<double>(st.above) / n_pts;
@@ -417,18 +426,16 @@ void EvalRun::log_summary(const EvalSummary& summary) const {
   }
   spdlog::info("eval: occupied voxels per sample, predicted/GT: {}", occ_line);
   std::string layer_line;
-  for (int z = 0; summary.scalars.count(fmt::format("occupied_voxels/gt/0s/z{:02d}", z)); ++z)
-    layer_line += fmt::format("{}{:.0f}/{:.0f}", z ? ", " : "", sc(fmt::format("occupied_voxels/pred/0s/z{:02d}", z)),
-                              sc(fmt::format("occupied_voxels/gt/0s/z{:02d}", z)));
+  for (int64_t z = 0; summary.scalars.count("occupied_voxels/gt/0s" + layer_suffix(z)); ++z)
+    layer_line += fmt::format("{}{:.0f}/{:.0f}", z ? ", " : "", sc("occupied_voxels/pred/0s" + layer_suffix(z)),
+                              sc("occupied_voxels/gt/0s" + layer_suffix(z)));
   if (!layer_line.empty())
     spdlog::info("eval: occupied voxels per sample by height layer (bottom first), 0 s predicted/GT: {}", layer_line);
   std::string stage_line;
-  for (const auto& [k, v] : summary.scalars) {
-    const std::string pre = "diagnostics/decoder/", suf = "/z_mean";
-    if (k.rfind(pre, 0) != 0 || k.size() < suf.size() || k.compare(k.size() - suf.size(), suf.size(), suf) != 0) continue;
-    const std::string stage = k.substr(pre.size(), k.size() - pre.size() - suf.size());
-    stage_line += fmt::format("{}{} {:.2f} m / {:.0f} %", stage_line.empty() ? "" : ", ", stage, v,
-                              100 * sc(pre + stage + "/above_ground"));
+  for (size_t k = 0; k < stage_heights_.size(); ++k) {
+    const std::string p = decoder_stage_key(k);
+    stage_line += fmt::format("{}{} {:.2f} m / {:.0f} %", k ? ", " : "", p.substr(p.rfind('/') + 1), sc(p + "/z_mean"),
+                              100 * sc(p + "/above_ground"));
   }
   if (!stage_line.empty())
     spdlog::info("eval: current-frame points by decoder stage, mean height / share above {} m: {}", kAboveGround,
